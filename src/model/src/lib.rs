@@ -1,1 +1,26 @@
-//! gustrig-model
+//! The aeroelastic model of the flexibly suspended HALE wing (Tang & Dowell): Hodges–Dowell
+//! beam in modal form with a flexible root support and tip slender body, ONERA strips, gust
+//! inputs, fixed-step RK4, statics, linearisation and flutter; plus signal analysis.
+//!
+//! Invariant: this crate does no I/O and depends on no runtime crate. Every quantity is SI
+//! unless its name says otherwise.
+
+pub mod aero;
+pub mod error;
+pub mod gust;
+pub mod linear;
+pub mod modes;
+pub mod params;
+pub mod quadrature;
+pub mod signal;
+pub mod statics;
+pub mod structure;
+pub mod system;
+
+pub use error::ModelError;
+pub use gust::{GustCalibration, GustInput, GustSignal, SampledGust, SpanDistribution};
+pub use linear::{FlutterResult, NaturalMode, flutter_sweep, natural_modes};
+pub use modes::ModeKind;
+pub use params::{DampingModel, InertiaAssignment, ModelParams};
+pub use statics::{StaticSolution, static_equilibrium};
+pub use system::{Flow, Model, SensorOutputs, Snapshot};
