@@ -66,8 +66,26 @@ pub fn linear_roots(params: &ModelParams, flow: Flow, start: Option<&[f64]>) -> 
     }
     let eq = static_equilibrium(&m)?;
     let j = jacobian_at(&mut m, &eq.state);
-    let ev = j.complex_eigenvalues();
-    Ok((ev.iter().copied().collect(), eq.state, j))
+    let ev = eigenvalues(&j).ok_or_else(|| ModelError::NoEquilibrium {
+        airspeed_mps: flow.airspeed_mps,
+        reason: "the eigenvalue iteration of the linearised system did not converge".into(),
+    })?;
+    Ok((ev, eq.state, j))
+}
+
+/// Eigenvalues of a real matrix. The Jacobian mixes modal amplitudes with aerodynamic
+/// circulations (entries from 1e-3 to 1e5), so it is balanced first; an unbalanced QR
+/// iteration may never converge on it. Iterations are bounded so a bad matrix is an error,
+/// not a hang.
+pub fn eigenvalues(j: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
+    let mut b = j.clone();
+    nalgebra::linalg::balancing::balance_parlett_reinsch(&mut b);
+    for eps in [1e-15, 1e-13, 1e-11] {
+        if let Some(s) = nalgebra::linalg::Schur::try_new(b.clone(), eps, 50_000) {
+            return Some(s.complex_eigenvalues().iter().copied().collect());
+        }
+    }
+    None
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -92,6 +110,9 @@ pub struct FlutterResult {
 /// Oscillatory roots that belong to the structure (aero lag states are real or heavily damped).
 const MAX_TRACK_HZ: f64 = 120.0;
 const MIN_OSC_HZ: f64 = 0.2;
+/// The ONERA stall states are decoupled in attached flow and appear as roots with damping
+/// ratio ~0.83; structural roots of interest are far less damped.
+const MAX_TRACK_DAMPING: f64 = 0.6;
 
 fn oscillatory(ev: &[Complex<f64>]) -> Vec<Complex<f64>> {
     let mut v: Vec<_> = ev
@@ -99,7 +120,7 @@ fn oscillatory(ev: &[Complex<f64>]) -> Vec<Complex<f64>> {
         .copied()
         .filter(|l| {
             let f = l.im / (2.0 * std::f64::consts::PI);
-            f > MIN_OSC_HZ && f < MAX_TRACK_HZ
+            f > MIN_OSC_HZ && f < MAX_TRACK_HZ && -l.re / l.norm() < MAX_TRACK_DAMPING
         })
         .collect();
     v.sort_by(|a, b| a.im.total_cmp(&b.im));
