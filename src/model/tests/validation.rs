@@ -209,3 +209,65 @@ fn flutter_with_paper_damping_is_flap_torsion() {
     let e = r.flutter_mode_energy_fractions.expect("fractions");
     assert!(e[0] > 0.1 && e[2] > 0.1, "flap/torsion shares {e:?}");
 }
+
+/// A time step too large for RK4 is rejected naming dt_s; a non-finite or unbounded state stops
+/// the run with a typed error naming the time and the state.
+#[test]
+fn bad_time_step_and_divergence_are_typed_errors() {
+    let mut p = params_at(22.7625);
+    p.dt_s = 0.005;
+    let flow = Flow {
+        airspeed_mps: 18.5,
+        theta0_rad: 0.0,
+    };
+    let e = Model::new(p, flow, GustInput::none()).expect_err("dt too large");
+    assert!(e.to_string().contains("dt_s"), "{e}");
+
+    // Well above the flutter speed (paper damping) a small disturbance grows without bound.
+    let flow = Flow {
+        airspeed_mps: 70.0,
+        theta0_rad: 0.0,
+    };
+    let mut m = Model::new(params_at(22.7625), flow, GustInput::none()).expect("model");
+    let mut x = m.state().to_vec();
+    x[5] = 1e-3;
+    m.set_state(&x).expect("state");
+    let err = m.advance_to(60.0).expect_err("must diverge");
+    match err {
+        gustrig_model::ModelError::Diverged { time_s, ref state, value } => {
+            assert!(time_s > 0.0 && time_s < 60.0);
+            assert!(!state.is_empty());
+            assert!(!value.is_finite() || value.abs() > 1.0);
+        }
+        other => panic!("expected divergence, got {other}"),
+    }
+    let mut m = Model::new(params_at(22.7625), flow, GustInput::none()).expect("model");
+    let mut x = m.state().to_vec();
+    x[7] = f64::NAN;
+    m.set_state(&x).expect("state");
+    let e = m.step().expect_err("NaN");
+    assert!(e.to_string().contains("state V1 = NaN"), "{e}");
+}
+
+/// Snapshots restore the exact trajectory (replay keyframes depend on it).
+#[test]
+fn snapshot_restore_is_bit_exact() {
+    let flow = Flow {
+        airspeed_mps: 18.5,
+        theta0_rad: 0.0,
+    };
+    let gust = GustInput::uniform(GustSignal::Harmonic {
+        frequency_hz: 12.5,
+        a1_rad: 0.022,
+        a2_rad: 0.0035,
+        phase2_rad: 0.0,
+    });
+    let mut m = Model::new(params_at(22.7625), flow, gust).expect("model");
+    m.advance_to(0.5).expect("run");
+    let snap = m.snapshot();
+    m.advance_to(1.0).expect("run");
+    let a = m.state().to_vec();
+    m.restore(&snap).expect("restore");
+    m.advance_to(1.0).expect("run");
+    assert_eq!(a, m.state().to_vec());
+}
