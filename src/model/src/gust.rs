@@ -65,7 +65,8 @@ impl GustCalibration {
         }
         for w in cs.windows(2) {
             if airspeed_mps <= w[1].airspeed_mps {
-                let s = (airspeed_mps - w[0].airspeed_mps) / (w[1].airspeed_mps - w[0].airspeed_mps);
+                let s =
+                    (airspeed_mps - w[0].airspeed_mps) / (w[1].airspeed_mps - w[0].airspeed_mps);
                 let (a, b) = (at(&w[0]), at(&w[1]));
                 return (a.0 + s * (b.0 - a.0), a.1 + s * (b.1 - a.1));
             }
@@ -116,12 +117,12 @@ impl SampledGust {
                 "non-finite gust sample ({time_s}, {angle_rad})"
             )));
         }
-        if let Some((t_last, _)) = self.last() {
-            if time_s <= t_last {
-                return Err(ModelError::Gust(format!(
-                    "gust sample at {time_s} s is not after the previous one at {t_last} s"
-                )));
-            }
+        if let Some((t_last, _)) = self.last()
+            && time_s <= t_last
+        {
+            return Err(ModelError::Gust(format!(
+                "gust sample at {time_s} s is not after the previous one at {t_last} s"
+            )));
         }
         let cap = self.times_s.len();
         let slot = (self.head + self.len) % cap;
@@ -301,17 +302,28 @@ pub enum SpanDistribution {
     /// Normal density with centre and width as span fractions. Normalised numerically on the
     /// strip grid so that the strip mean of p is exactly 1: the paper's sigma values cannot be
     /// reproduced by any quadrature (spec §11 item 11).
-    Normal { center: f64, sigma: f64 },
+    Normal {
+        center: f64,
+        sigma: f64,
+    },
 }
 
 impl SpanDistribution {
     pub fn validate(&self) -> Result<(), ModelError> {
         if let SpanDistribution::Normal { center, sigma } = *self {
             if !(0.0..=1.0).contains(&center) {
-                return Err(ModelError::param("gust.center", center, "a span fraction in [0, 1]"));
+                return Err(ModelError::param(
+                    "gust.center",
+                    center,
+                    "a span fraction in [0, 1]",
+                ));
             }
             if !(sigma > 0.0 && sigma.is_finite()) {
-                return Err(ModelError::param("gust.sigma", sigma, "a positive span fraction"));
+                return Err(ModelError::param(
+                    "gust.sigma",
+                    sigma,
+                    "a positive span fraction",
+                ));
             }
         }
         Ok(())
@@ -415,7 +427,11 @@ mod tests {
     fn normal_distribution_has_unit_strip_mean() {
         let xs: Vec<f64> = (0..10).map(|l| (l as f64 + 0.5) / 10.0).collect();
         for c in [0.25, 0.5, 0.75] {
-            let (w, _) = SpanDistribution::Normal { center: c, sigma: 0.1 }.weights(&xs);
+            let (w, _) = SpanDistribution::Normal {
+                center: c,
+                sigma: 0.1,
+            }
+            .weights(&xs);
             let mean: f64 = w.iter().sum::<f64>() / 10.0;
             assert!((mean - 1.0).abs() < 1e-14);
         }

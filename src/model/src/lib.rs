@@ -5,6 +5,10 @@
 //! Invariant: this crate does no I/O and depends on no runtime crate. Every quantity is SI
 //! unless its name says otherwise.
 
+// Index loops mirror the summations of the equations (sum_j M_ij q_j ...); iterator chains
+// over several parallel arrays would hide the indices the physics is written in.
+#![allow(clippy::needless_range_loop)]
+
 pub mod aero;
 pub mod error;
 pub mod gust;

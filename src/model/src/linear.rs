@@ -58,8 +58,15 @@ impl Root {
     }
 }
 
+/// Eigenvalues, equilibrium state and Jacobian at one flow condition.
+pub type LinearPoint = (Vec<Complex<f64>>, Vec<f64>, DMatrix<f64>);
+
 /// Eigenvalues of the Jacobian at the static equilibrium for one flow condition.
-pub fn linear_roots(params: &ModelParams, flow: Flow, start: Option<&[f64]>) -> Result<(Vec<Complex<f64>>, Vec<f64>, DMatrix<f64>), ModelError> {
+pub fn linear_roots(
+    params: &ModelParams,
+    flow: Flow,
+    start: Option<&[f64]>,
+) -> Result<LinearPoint, ModelError> {
     let mut m = Model::new(params.clone(), flow, GustInput::none())?;
     if let Some(x) = start {
         m.set_state(x)?;
@@ -286,7 +293,12 @@ fn mode_energy(
     let nx = j.nrows();
     let shift = lambda * Complex::new(1.0 + 1e-9, 1e-9);
     let a = DMatrix::from_fn(nx, nx, |r, c| {
-        Complex::new(j[(r, c)], 0.0) - if r == c { shift } else { Complex::new(0.0, 0.0) }
+        Complex::new(j[(r, c)], 0.0)
+            - if r == c {
+                shift
+            } else {
+                Complex::new(0.0, 0.0)
+            }
     });
     let lu = a.lu();
     let mut v = DVector::from_element(nx, Complex::new(1.0, 0.0));

@@ -41,7 +41,11 @@ pub enum ModeShape {
     /// Guided(root)–free elastic flap mode, normalised to unit mean square.
     FlapGuidedFree { beta: f64, scale: f64 },
     /// Clamped–free bending mode (lag), unit mean square.
-    ClampedFree { beta: f64, sigma: f64, one_minus_sigma: f64 },
+    ClampedFree {
+        beta: f64,
+        sigma: f64,
+        one_minus_sigma: f64,
+    },
     /// Clamped–free torsion sin((2j-1) pi x / 2).
     TorsionSine { k: f64 },
 }

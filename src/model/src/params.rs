@@ -301,10 +301,20 @@ impl ModelParams {
         in_range("basis.flap_modes", b.flap_modes as f64, 1.0, 16.0)?;
         in_range("basis.lag_modes", b.lag_modes as f64, 1.0, 16.0)?;
         in_range("basis.torsion_modes", b.torsion_modes as f64, 1.0, 16.0)?;
-        in_range("basis.quadrature_points", b.quadrature_points as f64, 16.0, 512.0)?;
+        in_range(
+            "basis.quadrature_points",
+            b.quadrature_points as f64,
+            16.0,
+            512.0,
+        )?;
         in_range("gravity_mps2", self.gravity_mps2, 0.0, 20.0)?;
         let a = &self.aero;
-        in_range("aero.air_density_kg_per_m3", a.air_density_kg_per_m3, 0.0, 10.0)?;
+        in_range(
+            "aero.air_density_kg_per_m3",
+            a.air_density_kg_per_m3,
+            0.0,
+            10.0,
+        )?;
         in_range("aero.strips", a.strips as f64, 1.0, 200.0)?;
         let p = &a.polar;
         in_range("aero.polar.stall_angle_rad", p.stall_angle_rad, 0.01, 0.6)?;
@@ -313,7 +323,12 @@ impl ModelParams {
         positive("aero.onera.lambda_l", a.onera.lambda_l)?;
         positive("aero.onera.lift_slope_per_rad", a.onera.lift_slope_per_rad)?;
         let s = &self.sensors;
-        in_range("sensors.midspan_accel_station", s.midspan_accel_station, 0.0, 1.0)?;
+        in_range(
+            "sensors.midspan_accel_station",
+            s.midspan_accel_station,
+            0.0,
+            1.0,
+        )?;
         in_range("sensors.tip_accel_station", s.tip_accel_station, 0.0, 1.0)?;
         finite("sensors.body_accel_offset_m", s.body_accel_offset_m)?;
         in_range("dt_s", self.dt_s, 1e-6, 0.01)?;
@@ -374,12 +389,27 @@ mod tests {
         assert!(e.to_string().contains("wing.ei_flap_n_m2"), "{e}");
         let mut p = ModelParams::duke_hale();
         p.wing.span_m = 0.0;
-        assert!(p.validate().expect_err("zero span").to_string().contains("span_m"));
+        assert!(
+            p.validate()
+                .expect_err("zero span")
+                .to_string()
+                .contains("span_m")
+        );
         let mut p = ModelParams::duke_hale();
         p.root.kr_n_per_m = -5.0;
-        assert!(p.validate().expect_err("kr").to_string().contains("kr_n_per_m"));
+        assert!(
+            p.validate()
+                .expect_err("kr")
+                .to_string()
+                .contains("kr_n_per_m")
+        );
         let mut p = ModelParams::duke_hale();
         p.tip.mass_kg = -0.1;
-        assert!(p.validate().expect_err("mass").to_string().contains("tip_body.mass_kg"));
+        assert!(
+            p.validate()
+                .expect_err("mass")
+                .to_string()
+                .contains("tip_body.mass_kg")
+        );
     }
 }

@@ -64,7 +64,11 @@ pub fn amplitude_spectrum(x: &[f64], sample_rate_hz: f64) -> (Vec<f64>, Vec<f64>
     let mut a = Vec::with_capacity(half + 1);
     for k in 0..=half {
         f.push(k as f64 * sample_rate_hz / n as f64);
-        let scale = if k == 0 || (n % 2 == 0 && k == half) { 1.0 } else { 2.0 };
+        let scale = if k == 0 || (n.is_multiple_of(2) && k == half) {
+            1.0
+        } else {
+            2.0
+        };
         a.push(scale * (re[k] * re[k] + im[k] * im[k]).sqrt() / n as f64);
     }
     (f, a)
@@ -106,7 +110,11 @@ pub fn amplitude_at(x: &[f64], sample_rate_hz: f64, frequency_hz: f64) -> f64 {
     let (f, a) = amplitude_spectrum(&detrend_mean(x), sample_rate_hz);
     f.iter()
         .zip(&a)
-        .min_by(|p, q| (p.0 - frequency_hz).abs().total_cmp(&(q.0 - frequency_hz).abs()))
+        .min_by(|p, q| {
+            (p.0 - frequency_hz)
+                .abs()
+                .total_cmp(&(q.0 - frequency_hz).abs())
+        })
         .map(|(_, a)| *a)
         .unwrap_or(0.0)
 }
@@ -114,7 +122,7 @@ pub fn amplitude_at(x: &[f64], sample_rate_hz: f64, frequency_hz: f64) -> f64 {
 /// One-sided power spectral density (units^2/Hz) averaged over consecutive segments of
 /// `segment_len` samples (the paper averages over 10 sweep periods of 1024 points).
 pub fn averaged_psd(x: &[f64], sample_rate_hz: f64, segment_len: usize) -> (Vec<f64>, Vec<f64>) {
-    let segs = if segment_len == 0 { 0 } else { x.len() / segment_len };
+    let segs = x.len().checked_div(segment_len).unwrap_or(0);
     if segs == 0 {
         return (vec![], vec![]);
     }
@@ -125,8 +133,8 @@ pub fn averaged_psd(x: &[f64], sample_rate_hz: f64, segment_len: usize) -> (Vec<
         let (re, im) = dft(&seg);
         for k in 0..=half {
             let scale = if k == 0 || k == half { 1.0 } else { 2.0 };
-            psd[k] += scale * (re[k] * re[k] + im[k] * im[k])
-                / (sample_rate_hz * segment_len as f64);
+            psd[k] +=
+                scale * (re[k] * re[k] + im[k] * im[k]) / (sample_rate_hz * segment_len as f64);
         }
     }
     let f = (0..=half)

@@ -115,7 +115,9 @@ fn newton(m: &mut Model, x: &mut [f64]) -> Result<usize, String> {
     if fnorm < 1e-7 {
         Ok(MAX_NEWTON)
     } else {
-        Err(format!("no convergence in {MAX_NEWTON} Newton iterations (residual {fnorm:.3e})"))
+        Err(format!(
+            "no convergence in {MAX_NEWTON} Newton iterations (residual {fnorm:.3e})"
+        ))
     }
 }
 

@@ -41,11 +41,7 @@ impl Structure {
     }
 
     pub fn assemble(p: &ModelParams) -> Result<Self, ModelError> {
-        let (nv, nw, nt) = (
-            p.basis.lag_modes,
-            p.basis.flap_modes,
-            p.basis.torsion_modes,
-        );
+        let (nv, nw, nt) = (p.basis.lag_modes, p.basis.flap_modes, p.basis.torsion_modes);
         let n = nv + nw + nt;
         let mut shapes = Vec::with_capacity(n);
         let mut kinds = Vec::with_capacity(n);
@@ -323,10 +319,7 @@ pub fn normal_modes(
 ) -> Result<Vec<NormalMode>, ModelError> {
     let chol = mass.clone().cholesky().ok_or(ModelError::SingularMass)?;
     let lmat = chol.l();
-    let linv = lmat
-        .clone()
-        .try_inverse()
-        .ok_or(ModelError::SingularMass)?;
+    let linv = lmat.clone().try_inverse().ok_or(ModelError::SingularMass)?;
     let a = &linv * stiffness * linv.transpose();
     let a = (&a + a.transpose()) * 0.5;
     let eig = a.symmetric_eigen();
@@ -359,7 +352,11 @@ pub fn energy_fractions(mass: &DMatrix<f64>, x: &DVector<f64>, kinds: &[ModeKind
         };
         e[slot] += x[r] * mx[r];
     }
-    let total: f64 = e.iter().map(|v| v.abs()).sum::<f64>().max(f64::MIN_POSITIVE);
+    let total: f64 = e
+        .iter()
+        .map(|v| v.abs())
+        .sum::<f64>()
+        .max(f64::MIN_POSITIVE);
     e.map(|v| v.abs() / total)
 }
 
@@ -427,7 +424,10 @@ mod tests {
             // Lag mode sign convention may differ from the fixture's; compare magnitudes and
             // the sign pattern relative to j = 1.
             let got = s.t_ijk[j];
-            assert!((got.abs() - w.abs()).abs() < 2e-5 * w.abs().max(1.0), "T_1{j}1 = {got}");
+            assert!(
+                (got.abs() - w.abs()).abs() < 2e-5 * w.abs().max(1.0),
+                "T_1{j}1 = {got}"
+            );
         }
         // Gradient of the energy equals the force (finite differences).
         let q = [0.01, 0.02, -0.01, 0.005, 0.002, 0.03];

@@ -254,19 +254,51 @@ impl Model {
         } = self;
         let mut k = std::mem::take(&mut scratch.k);
         let mut xt = std::mem::take(&mut scratch.xt);
-        rhs(core, structure, params, gust, flow, t, x, &mut k[0], scratch);
+        rhs(
+            core, structure, params, gust, flow, t, x, &mut k[0], scratch,
+        );
         for i in 0..nx {
             xt[i] = x[i] + 0.5 * h * k[0][i];
         }
-        rhs(core, structure, params, gust, flow, t + 0.5 * h, &xt, &mut k[1], scratch);
+        rhs(
+            core,
+            structure,
+            params,
+            gust,
+            flow,
+            t + 0.5 * h,
+            &xt,
+            &mut k[1],
+            scratch,
+        );
         for i in 0..nx {
             xt[i] = x[i] + 0.5 * h * k[1][i];
         }
-        rhs(core, structure, params, gust, flow, t + 0.5 * h, &xt, &mut k[2], scratch);
+        rhs(
+            core,
+            structure,
+            params,
+            gust,
+            flow,
+            t + 0.5 * h,
+            &xt,
+            &mut k[2],
+            scratch,
+        );
         for i in 0..nx {
             xt[i] = x[i] + h * k[2][i];
         }
-        rhs(core, structure, params, gust, flow, t + h, &xt, &mut k[3], scratch);
+        rhs(
+            core,
+            structure,
+            params,
+            gust,
+            flow,
+            t + h,
+            &xt,
+            &mut k[3],
+            scratch,
+        );
         for i in 0..nx {
             x[i] += h / 6.0 * (k[0][i] + 2.0 * (k[1][i] + k[2][i]) + k[3][i]);
         }
@@ -435,7 +467,8 @@ impl Model {
         let o = &self.params.aero.onera;
         let u = self.flow.airspeed_mps;
         let lam = o.lambda_l * u / self.core.semichord;
-        let r_max = (o.stall_lift.r0 + o.stall_lift.r2 * 4.0).max(o.stall_drag.r0 + o.stall_drag.r2 * 4.0);
+        let r_max =
+            (o.stall_lift.r0 + o.stall_lift.r2 * 4.0).max(o.stall_drag.r0 + o.stall_drag.r2 * 4.0);
         let stall = r_max * u / self.core.semichord;
         let fastest = lam.max(stall);
         if fastest * self.params.dt_s > MAX_OMEGA_DT {

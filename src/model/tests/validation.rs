@@ -76,7 +76,10 @@ fn printed_inertia_switch_changes_flap3() {
         .nth(2)
         .expect("flap3")
         .frequency_hz;
-    assert!((flap3 - 23.2).abs() < 0.3, "printed assignment flap3 {flap3}");
+    assert!(
+        (flap3 - 23.2).abs() < 0.3,
+        "printed assignment flap3 {flap3}"
+    );
 }
 
 /// Free vibration with aero and damping off conserves energy to 1e-6 relative over 2 s. At the
@@ -128,7 +131,11 @@ fn static_equilibrium_balances_root_spring() {
         let force = m2.normal_aero_force_n();
         let s = sol.outputs.root_displacement_m;
         let rel = (kr * s - force).abs() / force.abs();
-        assert!(rel < 1e-8, "kr s = {} vs force {force} (rel {rel:e})", kr * s);
+        assert!(
+            rel < 1e-8,
+            "kr s = {} vs force {force} (rel {rel:e})",
+            kr * s
+        );
         let mm = s * 1e3;
         assert!(
             (mm - mm_per_deg).abs() / mm_per_deg < 0.10,
@@ -164,7 +171,11 @@ fn harmonic_run(p: ModelParams, f_hz: f64, a1_deg: f64, a2_deg: f64) -> Vec<[f64
             m.step().expect("step");
         }
         let o = m.outputs();
-        out.push([o.midspan_flap_accel_mps2, o.tip_lag_accel_mps2, o.tip_twist_rad]);
+        out.push([
+            o.midspan_flap_accel_mps2,
+            o.tip_lag_accel_mps2,
+            o.tip_twist_rad,
+        ]);
     }
     out
 }
@@ -234,7 +245,11 @@ fn bad_time_step_and_divergence_are_typed_errors() {
     m.set_state(&x).expect("state");
     let err = m.advance_to(60.0).expect_err("must diverge");
     match err {
-        gustrig_model::ModelError::Diverged { time_s, ref state, value } => {
+        gustrig_model::ModelError::Diverged {
+            time_s,
+            ref state,
+            value,
+        } => {
             assert!(time_s > 0.0 && time_s < 60.0);
             assert!(!state.is_empty());
             assert!(!value.is_finite() || value.abs() > 1.0);
