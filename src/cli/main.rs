@@ -1,1 +1,63 @@
-fn main() {}
+//! `gustrig`: the one binary. Subcommands wire the libraries together; all error
+//! classification into exit codes happens here.
+
+mod bench;
+mod config_cmd;
+mod exit;
+mod gust_spec;
+mod model_cmd;
+mod rig_args;
+mod simulate;
+
+use clap::{Parser, Subcommand};
+
+/// Real-time gust-rig controller and aeroelastic predictor for the flexibly suspended HALE wing.
+#[derive(Debug, Parser)]
+#[command(name = "gustrig", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Validate and inspect rig configuration files.
+    Config {
+        #[command(subcommand)]
+        command: config_cmd::ConfigCommand,
+    },
+    /// Natural frequencies of the wing on its support (aerodynamics off).
+    Modes(model_cmd::ModesArgs),
+    /// Nonlinear static aeroelastic equilibrium at an airspeed and root pitch.
+    Static(model_cmd::StaticArgs),
+    /// Flutter speed and frequency by a speed sweep with root tracking.
+    Flutter(model_cmd::FlutterArgs),
+    /// Time-march the model under a gust and write sensor histories at 256 Hz.
+    Simulate(simulate::SimulateArgs),
+    /// Performance benchmarks.
+    Bench {
+        #[command(subcommand)]
+        command: bench::BenchCommand,
+    },
+}
+
+fn main() {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            // clap prints help/version to stdout with exit 0 and usage errors with exit 2.
+            e.exit();
+        }
+    };
+    let result = match cli.command {
+        Command::Config { command } => config_cmd::run(command),
+        Command::Modes(a) => model_cmd::modes(a),
+        Command::Static(a) => model_cmd::statics(a),
+        Command::Flutter(a) => model_cmd::flutter(a),
+        Command::Simulate(a) => simulate::run(a),
+        Command::Bench { command } => bench::run(command),
+    };
+    if let Err(f) = result {
+        std::process::exit(f.report());
+    }
+}

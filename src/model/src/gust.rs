@@ -265,10 +265,19 @@ impl GustSignal {
                 phase2_rad,
             } => {
                 let w = 2.0 * PI * frequency_hz;
-                let p2 = 2.0 * w * t + phase2_rad;
+                // One sin_cos for both harmonics (double-angle), since this runs in every
+                // right-hand-side evaluation of the predictor.
+                let (s1, c1) = (w * t).sin_cos();
+                let (s2, c2) = (2.0 * s1 * c1, c1 * c1 - s1 * s1);
+                let (s2, c2) = if *phase2_rad == 0.0 {
+                    (s2, c2)
+                } else {
+                    let (sp, cp) = phase2_rad.sin_cos();
+                    (s2 * cp + c2 * sp, c2 * cp - s2 * sp)
+                };
                 (
-                    a1_rad * (w * t).sin() + a2_rad * p2.sin(),
-                    a1_rad * w * (w * t).cos() + a2_rad * 2.0 * w * p2.cos(),
+                    a1_rad * s1 + a2_rad * s2,
+                    a1_rad * w * c1 + a2_rad * 2.0 * w * c2,
                 )
             }
             GustSignal::Sweep {

@@ -57,7 +57,9 @@ struct Core {
     rho: f64,
     strip_weight: f64,
     /// Mode values at strip centres, row-major [l * n + mode].
-    strip_modes: Vec<f64>,
+    /// The same values column-major [mode * na + l]: strip kinematics and generalized forces
+    /// then become contiguous multiply-adds over the strips.
+    strip_cols: Vec<f64>,
     tip_f: Vec<f64>,
     root_f: Vec<f64>,
     mid_f: Vec<f64>,
@@ -82,6 +84,10 @@ struct Scratch {
     qddot: Vec<f64>,
     /// Per strip: lift deficit, moment deficit, drag deficit, tau, W0' without accelerations, U_r.
     strip: Vec<[f64; 6]>,
+    /// Per-strip kinematics and loads: w_dot, v_dot, phi, phi_dot, f_w, f_v, m_ea.
+    kin: [Vec<f64>; 7],
+    /// (t, alpha_G0, rate) of the last gust evaluation.
+    gust_cache: (f64, f64, f64),
 }
 
 /// The nonlinear aeroelastic model of the wing.
@@ -124,6 +130,8 @@ impl Model {
             nl: vec![0.0; n],
             qddot: vec![0.0; n],
             strip: vec![[0.0; 6]; core.na],
+            kin: std::array::from_fn(|_| vec![0.0; core.na]),
+            gust_cache: (f64::NAN, 0.0, 0.0),
         };
         let m = Self {
             params,
@@ -175,6 +183,8 @@ impl Model {
     }
     /// Mutable access for live feeding (push samples into a `GustSignal::Sampled`).
     pub fn gust_mut(&mut self) -> &mut GustInput {
+        // The caller may change the signal (push samples): forget the cached evaluation.
+        self.scratch.gust_cache.0 = f64::NAN;
         &mut self.gust
     }
 
@@ -193,6 +203,7 @@ impl Model {
         self.core.gust_w.copy_from_slice(&w);
         self.core.gust_tip = tip;
         self.gust = gust;
+        self.scratch.gust_cache.0 = f64::NAN;
         Ok(())
     }
 
@@ -241,7 +252,6 @@ impl Model {
     pub fn step(&mut self) -> Result<(), ModelError> {
         let h = self.params.dt_s;
         let t = self.time_s;
-        let nx = self.x.len();
         let Self {
             core,
             structure,
@@ -254,53 +264,25 @@ impl Model {
         } = self;
         let mut k = std::mem::take(&mut scratch.k);
         let mut xt = std::mem::take(&mut scratch.xt);
-        rhs(
-            core, structure, params, gust, flow, t, x, &mut k[0], scratch,
-        );
-        for i in 0..nx {
-            xt[i] = x[i] + 0.5 * h * k[0][i];
-        }
-        rhs(
-            core,
-            structure,
-            params,
-            gust,
-            flow,
-            t + 0.5 * h,
-            &xt,
-            &mut k[1],
-            scratch,
-        );
-        for i in 0..nx {
-            xt[i] = x[i] + 0.5 * h * k[1][i];
-        }
-        rhs(
-            core,
-            structure,
-            params,
-            gust,
-            flow,
-            t + 0.5 * h,
-            &xt,
-            &mut k[2],
-            scratch,
-        );
-        for i in 0..nx {
-            xt[i] = x[i] + h * k[2][i];
-        }
-        rhs(
-            core,
-            structure,
-            params,
-            gust,
-            flow,
-            t + h,
-            &xt,
-            &mut k[3],
-            scratch,
-        );
-        for i in 0..nx {
-            x[i] += h / 6.0 * (k[0][i] + 2.0 * (k[1][i] + k[2][i]) + k[3][i]);
+        let eval = |t: f64, x: &[f64], dx: &mut [f64], scratch: &mut Scratch| {
+            rhs(core, structure, params, gust, flow, t, x, dx, scratch)
+        };
+        let stage = |xt: &mut [f64], x: &[f64], k: &[f64], a: f64| {
+            for ((o, xi), ki) in xt.iter_mut().zip(x).zip(k) {
+                *o = xi + a * ki;
+            }
+        };
+        let [k0, k1, k2, k3] = &mut k;
+        eval(t, x, k0, scratch);
+        stage(&mut xt, x, k0, 0.5 * h);
+        eval(t + 0.5 * h, &xt, k1, scratch);
+        stage(&mut xt, x, k1, 0.5 * h);
+        eval(t + 0.5 * h, &xt, k2, scratch);
+        stage(&mut xt, x, k2, h);
+        eval(t + h, &xt, k3, scratch);
+        let w = h / 6.0;
+        for ((((xi, a), b), c), d) in x.iter_mut().zip(&*k0).zip(&*k1).zip(&*k2).zip(&*k3) {
+            *xi += w * (a + 2.0 * (b + c) + d);
         }
         scratch.k = k;
         scratch.xt = xt;
@@ -581,7 +563,10 @@ fn build_core(p: &ModelParams, s: &Structure, gust: &GustInput) -> Result<Core, 
         semichord: b,
         rho,
         strip_weight: 1.0 / na as f64,
-        strip_modes,
+        strip_cols: (0..n * na)
+            .map(|i| strip_modes[(i % na) * n + i / na])
+            .collect(),
+
         tip_f: at(1.0),
         root_f: at(0.0),
         mid_f: at(p.sensors.midspan_accel_station),
@@ -609,6 +594,34 @@ fn check_time_step(p: &ModelParams, s: &Structure, c: &Core) -> Result<(), Model
         });
     }
     Ok(())
+}
+
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+#[inline]
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
+
+/// sin and cos of the inflow angle. The angle is a few degrees on this rig, where a
+/// degree-5 Taylor series is exact to 1e-9 and several times cheaper than libm's sin_cos, which
+/// would otherwise be the largest cost of a strip evaluation.
+#[inline]
+fn small_sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() < 0.1 {
+        let x2 = x * x;
+        (
+            x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0)),
+            1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0)),
+        )
+    } else {
+        x.sin_cos()
+    }
 }
 
 /// dx/dt = f(t, x). Fills `scratch.qddot` and `scratch.force` as by-products.
@@ -643,27 +656,38 @@ fn rhs(
     let flap = nv..nv + nw;
     let tors = nv + nw..n;
     if aero_active {
-        let (ag0, ag0_rate) = gust.eval(t);
+        // RK4 evaluates the two midpoint stages at the same time: reuse the gust there.
+        let (ag0, ag0_rate) = if scratch.gust_cache.0 == t {
+            (scratch.gust_cache.1, scratch.gust_cache.2)
+        } else {
+            let (a, r) = gust.eval(t);
+            scratch.gust_cache = (t, a, r);
+            (a, r)
+        };
         let theta0 = flow.theta0_rad;
         let half_rho_c = 0.5 * rho * chord;
         let ws = c.strip_weight;
-        for l in 0..c.na {
-            let row = &c.strip_modes[l * n..(l + 1) * n];
-            let mut wdot = 0.0;
-            for j in flap.clone() {
-                wdot += row[j] * qd[j];
+        let inv_u = 1.0 / u;
+        let inv_b = 1.0 / b;
+        let na = c.na;
+        let [k_wdot, k_vdot, k_phi, k_phidot, k_fw, k_fv, k_mea] = &mut scratch.kin;
+        for v in [&mut *k_wdot, &mut *k_vdot, &mut *k_phi, &mut *k_phidot] {
+            v.iter_mut().for_each(|x| *x = 0.0);
+        }
+        for j in 0..n {
+            let col = &c.strip_cols[j * na..(j + 1) * na];
+            let (qj, qdj) = (q[j], qd[j]);
+            if j < nv {
+                axpy(k_vdot, span * qdj, col);
+            } else if j < nv + nw {
+                axpy(k_wdot, span * qdj, col);
+            } else {
+                axpy(k_phi, qj, col);
+                axpy(k_phidot, qdj, col);
             }
-            wdot *= span;
-            let mut vdot = 0.0;
-            for i in 0..nv {
-                vdot += row[i] * qd[i];
-            }
-            vdot *= span;
-            let (mut phi, mut phidot) = (0.0, 0.0);
-            for k in tors.clone() {
-                phi += row[k] * q[k];
-                phidot += row[k] * qd[k];
-            }
+        }
+        for l in 0..na {
+            let (wdot, vdot, phi, phidot) = (k_wdot[l], k_vdot[l], k_phi[l], k_phidot[l]);
             let ur = if p.aero.lag_velocity_in_airspeed {
                 (u + vdot).max(0.1 * u)
             } else {
@@ -674,7 +698,8 @@ fn rhs(
             let theta = theta0 + phi;
             let w0 = ur * (theta + ag) - wdot - 0.5 * b * phidot;
             let w1 = b * phidot;
-            let alpha = w0 / ur;
+            let inv_ur = 1.0 / ur;
+            let alpha = w0 * inv_ur;
             let def = polar.deficits(alpha);
             let a = &aero[l * AERO_STATES..(l + 1) * AERO_STATES];
             let circ_drive = o.lift_slope_per_rad * w0 + o.sigma_l * w1;
@@ -690,26 +715,30 @@ fn rhs(
             let mea = mc4 + 0.25 * chord * lift;
             let drag = half_rho_c * (ur * ur * p.aero.polar.cd0 + ur * a[5]);
             let (fw, fv) = if p.aero.lift_tilt {
-                let phi_in = theta0 + ag - wdot / u;
-                let (sn, cs) = phi_in.sin_cos();
+                let phi_in = theta0 + ag - wdot * inv_u;
+                let (sn, cs) = small_sin_cos(phi_in);
                 (lift * cs + drag * sn, lift * sn - drag * cs)
             } else {
                 (lift, -drag)
             };
-            let gw = span * span * ws;
-            for i in 0..nv {
-                force[i] += gw * fv * row[i];
-            }
-            for j in flap.clone() {
-                force[j] += gw * fw * row[j];
-            }
-            for k in tors.clone() {
-                force[k] += span * ws * mea * row[k];
-            }
-            let tau = b / ur;
-            let d = &mut dx[2 * n + l * AERO_STATES..2 * n + (l + 1) * AERO_STATES];
-            d[0] = o.lambda_l / tau * ((1.0 - o.alpha_l) * circ_drive - a[0]);
+            k_fw[l] = fw;
+            k_fv[l] = fv;
+            k_mea[l] = mea;
+            let tau = b * inv_ur;
+            dx[2 * n + l * AERO_STATES] =
+                o.lambda_l * ur * inv_b * ((1.0 - o.alpha_l) * circ_drive - a[0]);
             scratch.strip[l] = [def.lift, def.moment, def.drag, tau, w0dot_na, ur];
+        }
+        let gw = span * span * ws;
+        for (j, f) in force.iter_mut().enumerate() {
+            let col = &c.strip_cols[j * na..(j + 1) * na];
+            *f = if j < nv {
+                gw * dot(col, k_fv)
+            } else if j < nv + nw {
+                gw * dot(col, k_fw)
+            } else {
+                span * ws * dot(col, k_mea)
+            };
         }
         if c.munk_volume_m3 > 0.0 {
             let (mut phi_t, mut wdot_t) = (0.0, 0.0);
@@ -729,22 +758,13 @@ fn rhs(
 
     // Structure: M_tot qdd = Q - C qd - K q - f_NL(q).
     s.coupling_force(q, &mut scratch.nl);
-    for r in 0..n {
-        let mut acc = force[r] - scratch.nl[r];
+    for (r, nl) in scratch.nl.iter_mut().enumerate() {
         let kr = &c.stiffness[r * n..(r + 1) * n];
         let cr = &c.damping[r * n..(r + 1) * n];
-        for col in 0..n {
-            acc -= kr[col] * q[col] + cr[col] * qd[col];
-        }
-        scratch.nl[r] = acc;
+        *nl = force[r] - *nl - dot(kr, q) - dot(cr, qd);
     }
-    for r in 0..n {
-        let mr = &c.minv[r * n..(r + 1) * n];
-        let mut acc = 0.0;
-        for col in 0..n {
-            acc += mr[col] * scratch.nl[col];
-        }
-        scratch.qddot[r] = acc;
+    for (r, qdd) in scratch.qddot.iter_mut().enumerate() {
+        *qdd = dot(&c.minv[r * n..(r + 1) * n], &scratch.nl);
     }
     dx[n..2 * n].copy_from_slice(&scratch.qddot);
 
@@ -755,27 +775,40 @@ fn rhs(
     // Stall states, forced by W0' that now includes the accelerations just solved for.
     let qdd = &scratch.qddot;
     let laws = [&o.stall_lift, &o.stall_moment, &o.stall_drag];
-    for l in 0..c.na {
-        let row = &c.strip_modes[l * n..(l + 1) * n];
-        let mut wdd = 0.0;
-        for j in flap.clone() {
-            wdd += row[j] * qdd[j];
+    let na = c.na;
+    let [k_wdd, k_pdd, ..] = &mut scratch.kin;
+    k_wdd.iter_mut().for_each(|x| *x = 0.0);
+    k_pdd.iter_mut().for_each(|x| *x = 0.0);
+    for j in nv..n {
+        let col = &c.strip_cols[j * na..(j + 1) * na];
+        if j < nv + nw {
+            axpy(k_wdd, span * qdd[j], col);
+        } else {
+            axpy(k_pdd, qdd[j], col);
         }
-        wdd *= span;
-        let mut pdd = 0.0;
-        for k in tors.clone() {
-            pdd += row[k] * qdd[k];
-        }
+    }
+    for l in 0..na {
+        let (wdd, pdd) = (k_wdd[l], k_pdd[l]);
         let [dcl, dcm, dcd, tau, w0dot_na, ur] = scratch.strip[l];
         let w0dot = w0dot_na - wdd - 0.5 * b * pdd;
         let base = 2 * n + l * AERO_STATES;
+        let stall = &x[base + 1..base + AERO_STATES];
+        if dcl == 0.0 && dcm == 0.0 && dcd == 0.0 && stall.iter().all(|&g| g == 0.0) {
+            // Attached flow with the stall states at rest: their derivatives are exactly zero,
+            // so skipping them changes no bit of the result.
+            dx[base + 1..base + AERO_STATES]
+                .iter_mut()
+                .for_each(|d| *d = 0.0);
+            continue;
+        }
+        let inv_tau2 = 1.0 / (tau * tau);
         for (m, (law, dc)) in laws.iter().zip([dcl, dcm, dcd]).enumerate() {
             let (aa, rr, ee) = stall_coefficients(law, dcl);
             let g = x[base + 1 + 2 * m];
             let gd = x[base + 2 + 2 * m];
             dx[base + 1 + 2 * m] = gd;
             dx[base + 2 + 2 * m] =
-                (-(rr * ur * dc + ee * tau * w0dot) - aa * tau * gd - rr * g) / (tau * tau);
+                (-(rr * ur * dc + ee * tau * w0dot) - aa * tau * gd - rr * g) * inv_tau2;
         }
     }
 }

@@ -1,0 +1,83 @@
+//! `gustrig bench`: measured performance, reported as rates and per-step costs (never asserted
+//! in tests: this machine's timing is noisy).
+
+use std::time::Instant;
+
+use clap::Subcommand;
+use gustrig_model::{Flow, GustInput, GustSignal, Model, ModelParams};
+use serde_json::json;
+
+use crate::exit::{CmdResult, model_error};
+
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// RK4 steps of the paper configuration (6 modes, 10 strips, all ONERA states, dt 1/2048 s).
+    Model {
+        /// Simulated seconds per repetition.
+        #[arg(long = "seconds", default_value_t = 60.0)]
+        seconds: f64,
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+pub fn run(c: BenchCommand) -> CmdResult {
+    match c {
+        BenchCommand::Model { seconds, json } => model(seconds, json),
+    }
+}
+
+fn model(seconds: f64, as_json: bool) -> CmdResult {
+    let p = ModelParams::duke_hale();
+    let dt = p.dt_s;
+    let flow = Flow {
+        airspeed_mps: 18.5,
+        theta0_rad: 0.0,
+    };
+    let gust = GustInput::uniform(GustSignal::Harmonic {
+        frequency_hz: 12.5,
+        a1_rad: 1.26f64.to_radians(),
+        a2_rad: 0.2f64.to_radians(),
+        phase2_rad: 0.0,
+    });
+    let mut m = Model::new(p, flow, gust).map_err(model_error)?;
+    let steps = (seconds.clamp(1.0, 3600.0) / dt) as u64;
+    // Warm-up so caches and branch predictors settle.
+    for _ in 0..2048 {
+        m.step().map_err(model_error)?;
+    }
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let t0 = Instant::now();
+        for i in 0..steps {
+            m.step().map_err(model_error)?;
+            if i % 8 == 0 {
+                std::hint::black_box(m.outputs());
+            }
+        }
+        best = best.min(t0.elapsed().as_secs_f64());
+    }
+    let sps = steps as f64 / best;
+    let rtf = sps * dt;
+    if as_json {
+        println!(
+            "{}",
+            json!({
+                "steps_per_second": sps,
+                "real_time_factor": rtf,
+                "ns_per_step": 1e9 / sps,
+                "steps": steps,
+                "state_len": m.state_len(),
+            })
+        );
+    } else {
+        println!(
+            "model: {:.0} steps/s, {:.0} ns/step, {:.0}x real time ({} states, outputs every 8th step)",
+            sps,
+            1e9 / sps,
+            rtf,
+            m.state_len()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,264 @@
+//! The backend trait and the types every backend shares.
+
+use std::collections::VecDeque;
+use std::fmt;
+
+use gustrig_frames::RawFrame;
+
+use crate::can::CanError;
+
+/// Lifecycle of a backend, after ros2_control's hardware-interface states.
+///
+/// `Unconfigured --configure--> Inactive --activate--> Active`,
+/// `Active --deactivate--> Inactive`, any state `--(I/O failure)--> Failed`,
+/// `Failed --configure--> Inactive` (recovery is a deliberate act).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BackendState {
+    Unconfigured,
+    Inactive,
+    Active,
+    Failed,
+}
+
+impl fmt::Display for BackendState {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Unconfigured => "unconfigured",
+            Self::Inactive => "inactive",
+            Self::Active => "active",
+            Self::Failed => "failed",
+        })
+    }
+}
+
+impl BackendState {
+    /// The state after `configure`, or why it is not allowed.
+    pub fn configure(self) -> Result<Self, CanError> {
+        match self {
+            Self::Unconfigured | Self::Failed => Ok(Self::Inactive),
+            from => Err(CanError::InvalidTransition {
+                from,
+                transition: "configure",
+            }),
+        }
+    }
+
+    pub fn activate(self) -> Result<Self, CanError> {
+        match self {
+            Self::Inactive => Ok(Self::Active),
+            from => Err(CanError::InvalidTransition {
+                from,
+                transition: "activate",
+            }),
+        }
+    }
+
+    /// Deactivating an inactive backend is allowed so that shutdown paths
+    /// need not know how far start-up got.
+    pub fn deactivate(self) -> Result<Self, CanError> {
+        match self {
+            Self::Active | Self::Inactive => Ok(Self::Inactive),
+            from => Err(CanError::InvalidTransition {
+                from,
+                transition: "deactivate",
+            }),
+        }
+    }
+
+    /// `Ok` only when a frame may be sent.
+    pub fn require_active(self) -> Result<(), CanError> {
+        match self {
+            Self::Active => Ok(()),
+            state => Err(CanError::NotActive { state }),
+        }
+    }
+}
+
+/// Fault-confinement state of the local CAN controller.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum BusState {
+    #[default]
+    ErrorActive,
+    ErrorWarning,
+    ErrorPassive,
+    BusOff,
+}
+
+impl BusState {
+    /// The state a controller is in after reporting `event`. Events that say
+    /// nothing about fault confinement leave it unchanged.
+    #[must_use]
+    pub fn after(self, event: BusEvent) -> Self {
+        match event {
+            BusEvent::BusOff => Self::BusOff,
+            BusEvent::ErrorPassive => Self::ErrorPassive,
+            BusEvent::ErrorWarning => Self::ErrorWarning,
+            BusEvent::ErrorActive | BusEvent::Restarted => Self::ErrorActive,
+            _ => self,
+        }
+    }
+}
+
+/// Controller problems that are not fault-confinement transitions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ControllerProblem {
+    RxOverflow,
+    TxOverflow,
+    Unspecified,
+}
+
+/// Something the bus or the controller reported, other than a frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum BusEvent {
+    BusOff,
+    ErrorPassive,
+    ErrorWarning,
+    /// Error counters fell back below the warning level.
+    ErrorActive,
+    /// The controller was restarted after bus-off.
+    Restarted,
+    TxTimeout,
+    NoAck,
+    ArbitrationLost,
+    ControllerProblem(ControllerProblem),
+    ProtocolViolation,
+    TransceiverFault,
+    BusError,
+    ErrorCounters {
+        tx: u8,
+        rx: u8,
+    },
+    /// Error class bits or data the decoder did not recognise.
+    Unknown(u32),
+    /// The backend's own event queue overflowed and dropped this many of the
+    /// oldest events; the bus state is still tracked correctly.
+    EventsDropped(u32),
+}
+
+/// A received frame and when it arrived, on the clock the caller owns (the
+/// virtual clock for simulated buses, CLOCK_MONOTONIC-like for hardware).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct TimestampedFrame {
+    pub frame: RawFrame,
+    pub timestamp_ns: u64,
+}
+
+/// One trait for every bus.
+///
+/// All calls are non-blocking. Only an `Active` backend sends; a backend in
+/// any other state, or whose controller is bus-off, refuses with an error so
+/// that a motor command can never be silently queued behind a dead bus.
+pub trait CanBackend {
+    /// A human-readable name (interface, port or file) for messages and logs.
+    fn name(&self) -> &str;
+    fn state(&self) -> BackendState;
+    fn configure(&mut self) -> Result<(), CanError>;
+    fn activate(&mut self) -> Result<(), CanError>;
+    fn deactivate(&mut self) -> Result<(), CanError>;
+    fn send(&mut self, frame: &RawFrame) -> Result<(), CanError>;
+    /// The next received frame, if any. Inactive backends discard traffic and
+    /// return `Ok(None)`; unconfigured or failed ones return an error.
+    fn try_recv(&mut self) -> Result<Option<TimestampedFrame>, CanError>;
+    fn poll_events(&mut self) -> Option<BusEvent>;
+    fn bus_state(&self) -> BusState;
+    /// Brings a bus-off controller back. Never called automatically: the
+    /// operator or the supervisor decides.
+    fn restart(&mut self) -> Result<(), CanError>;
+}
+
+/// `try_recv`'s answer for a backend that is not active.
+pub(crate) fn recv_when_not_active(
+    state: BackendState,
+) -> Result<Option<TimestampedFrame>, CanError> {
+    match state {
+        BackendState::Inactive => Ok(None),
+        state => Err(CanError::NotActive { state }),
+    }
+}
+
+/// How many events a backend keeps before dropping the oldest.
+pub const EVENT_QUEUE_CAPACITY: usize = 256;
+
+/// A bounded event queue that tracks the bus state as events go in, so a
+/// flood of error frames can neither grow memory nor hide a bus-off.
+#[derive(Debug, Default)]
+pub struct EventQueue {
+    events: VecDeque<BusEvent>,
+    bus_state: BusState,
+    dropped: u32,
+}
+
+impl EventQueue {
+    #[must_use]
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    pub fn push(&mut self, event: BusEvent) {
+        self.bus_state = self.bus_state.after(event);
+        if self.events.len() >= EVENT_QUEUE_CAPACITY {
+            self.events.pop_front();
+            self.dropped = self.dropped.saturating_add(1);
+        }
+        self.events.push_back(event);
+    }
+
+    /// Dropped-event reports come first so the consumer learns of the gap
+    /// before it reads what followed.
+    pub fn pop(&mut self) -> Option<BusEvent> {
+        if self.dropped > 0 {
+            let n = self.dropped;
+            self.dropped = 0;
+            return Some(BusEvent::EventsDropped(n));
+        }
+        self.events.pop_front()
+    }
+
+    #[must_use]
+    pub fn bus_state(&self) -> BusState {
+        self.bus_state
+    }
+
+    pub fn clear(&mut self) {
+        self.events.clear();
+        self.dropped = 0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lifecycle_transitions() {
+        use BackendState::*;
+        assert_eq!(Unconfigured.configure().ok(), Some(Inactive));
+        assert_eq!(Failed.configure().ok(), Some(Inactive));
+        assert!(Active.configure().is_err());
+        assert_eq!(Inactive.activate().ok(), Some(Active));
+        assert!(Unconfigured.activate().is_err());
+        assert!(Failed.activate().is_err());
+        assert_eq!(Active.deactivate().ok(), Some(Inactive));
+        assert!(Failed.deactivate().is_err());
+        assert!(Active.require_active().is_ok());
+        for s in [Unconfigured, Inactive, Failed] {
+            assert!(matches!(
+                s.require_active(),
+                Err(CanError::NotActive { state }) if state == s
+            ));
+        }
+    }
+
+    #[test]
+    fn event_queue_keeps_bus_state_when_it_overflows() {
+        let mut q = EventQueue::new();
+        q.push(BusEvent::BusOff);
+        for _ in 0..EVENT_QUEUE_CAPACITY {
+            q.push(BusEvent::TxTimeout);
+        }
+        assert_eq!(q.bus_state(), BusState::BusOff);
+        assert_eq!(q.pop(), Some(BusEvent::EventsDropped(1)));
+        assert_eq!(q.pop(), Some(BusEvent::TxTimeout));
+    }
+}

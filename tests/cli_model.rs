@@ -1,0 +1,185 @@
+//! End-to-end: the model subcommands of the real binary, their JSON contracts and exit codes.
+
+use std::process::Command;
+
+fn gustrig(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_gustrig"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run gustrig")
+}
+
+fn json_of(out: &std::process::Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "exit {:?}\nstderr: {}",
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
+}
+
+const RIG: &str = "rig-config/duke-hale.toml";
+
+#[test]
+fn modes_json_is_sorted_with_kinds() {
+    let v = json_of(&gustrig(&["modes", "--rig", RIG, "--json"]));
+    let modes = v["modes"].as_array().expect("modes array");
+    assert_eq!(modes.len(), 6);
+    let f: Vec<f64> = modes
+        .iter()
+        .map(|m| m["frequency_hz"].as_f64().expect("f"))
+        .collect();
+    assert!(f.windows(2).all(|w| w[0] <= w[1]));
+    let kinds: Vec<&str> = modes
+        .iter()
+        .map(|m| m["kind"].as_str().expect("kind"))
+        .collect();
+    assert_eq!(kinds, ["flap", "flap", "lag", "flap", "torsion", "flap"]);
+    // The stiff support by name: second flap mode rises to ~7.3 Hz (spec §9.2).
+    let v = json_of(&gustrig(&[
+        "modes",
+        "--rig",
+        RIG,
+        "--support",
+        "l-9.7cm",
+        "--json",
+    ]));
+    let f2 = v["modes"][1]["frequency_hz"].as_f64().expect("f2");
+    assert!((f2 - 7.314).abs() < 0.05, "{f2}");
+    let v = json_of(&gustrig(&[
+        "modes", "--rig", RIG, "--kr", "487.925", "--json",
+    ]));
+    assert!((v["modes"][1]["frequency_hz"].as_f64().expect("f2") - f2).abs() < 1e-9);
+}
+
+#[test]
+fn static_json_fields() {
+    let v = json_of(&gustrig(&[
+        "static",
+        "--rig",
+        RIG,
+        "--u-mps",
+        "18.5",
+        "--theta0-deg",
+        "1",
+        "--json",
+    ]));
+    let s = v["root_displacement_m"].as_f64().expect("root");
+    assert!(s > 0.02 && s < 0.03, "{s}");
+    for k in ["tip_twist_rad", "tip_flap_m", "tip_lag_m"] {
+        assert!(v[k].as_f64().expect(k).is_finite());
+    }
+}
+
+#[test]
+fn flutter_json_paper_damping() {
+    let v = json_of(&gustrig(&[
+        "flutter",
+        "--rig",
+        RIG,
+        "--damping",
+        "paper",
+        "--u-min-mps",
+        "30",
+        "--u-max-mps",
+        "50",
+        "--du-mps",
+        "2",
+        "--json",
+    ]));
+    let u = v["flutter_speed_mps"].as_f64().expect("speed");
+    let f = v["flutter_frequency_hz"].as_f64().expect("freq");
+    assert!(
+        (35.0..45.0).contains(&u) && (25.0..31.0).contains(&f),
+        "{u} {f}"
+    );
+    // No flutter below 30 m/s: null, not NaN.
+    let v = json_of(&gustrig(&[
+        "flutter",
+        "--rig",
+        RIG,
+        "--u-min-mps",
+        "10",
+        "--u-max-mps",
+        "20",
+        "--json",
+    ]));
+    assert!(v["flutter_speed_mps"].is_null() && v["flutter_frequency_hz"].is_null());
+}
+
+#[test]
+fn simulate_json_rms_and_csv() {
+    let dir = std::env::temp_dir().join(format!("gustrig-sim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let csv = dir.join("h.csv");
+    let v = json_of(&gustrig(&[
+        "simulate",
+        "--rig",
+        RIG,
+        "--u-mps",
+        "18.5",
+        "--gust",
+        "harmonic:f-hz=12.5,a1-deg=1.26,a2-deg=0.2",
+        "--duration-s",
+        "6",
+        "--record-s",
+        "2",
+        "--out",
+        csv.to_str().expect("utf8"),
+        "--json",
+    ]));
+    for k in [
+        "root_displacement_m",
+        "midspan_flap_accel_mps2",
+        "tip_flap_accel_mps2",
+        "tip_lag_accel_mps2",
+        "tip_twist_rad",
+    ] {
+        let r = v["rms"][k].as_f64().expect(k);
+        assert!(r.is_finite() && r > 0.0, "{k} = {r}");
+    }
+    let text = std::fs::read_to_string(&csv).expect("csv");
+    assert_eq!(text.lines().count(), 1 + 6 * 256);
+    assert!(text.starts_with("time_s,root_displacement_m,"));
+}
+
+#[test]
+fn bad_input_exits_2_with_a_named_reason() {
+    let cases: [(&[&str], &str); 5] = [
+        (&["modes", "--rig", "no/such/rig.toml"], "no/such/rig.toml"),
+        (&["modes", "--rig", RIG, "--kr", "-3"], "--kr"),
+        (&["static", "--rig", RIG, "--u-mps", "nan"], "--u-mps"),
+        (
+            &[
+                "simulate",
+                "--rig",
+                RIG,
+                "--u-mps",
+                "18.5",
+                "--gust",
+                "harmonic:f-hz=x,a1-deg=1",
+            ],
+            "f-hz",
+        ),
+        (&["modes", "--rig", RIG, "--support", "l-99cm"], "l-99cm"),
+    ];
+    for (args, needle) in cases {
+        let out = gustrig(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains(needle),
+            "{args:?}: stderr lacks `{needle}`: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+    // Unknown subcommand / flag: clap's usage error, also exit 2.
+    assert_eq!(gustrig(&["frobnicate"]).status.code(), Some(2));
+    assert_eq!(
+        gustrig(&["modes", "--rig", RIG, "--bogus"]).status.code(),
+        Some(2)
+    );
+    assert_eq!(gustrig(&["modes", "--help"]).status.code(), Some(0));
+}
