@@ -2,6 +2,7 @@
 //! classification into exit codes happens here.
 
 mod bench;
+mod can_cmd;
 mod config_cmd;
 mod exit;
 mod gust_spec;
@@ -34,6 +35,11 @@ enum Command {
     Flutter(model_cmd::FlutterArgs),
     /// Time-march the model under a gust and write sensor histories at 256 Hz.
     Simulate(simulate::SimulateArgs),
+    /// CAN logs: decode candump files, record from an interface.
+    Can {
+        #[command(subcommand)]
+        command: can_cmd::CanCommand,
+    },
     /// Performance benchmarks.
     Bench {
         #[command(subcommand)]
@@ -56,6 +62,7 @@ fn main() {
         Command::Flutter(a) => model_cmd::flutter(a),
         Command::Simulate(a) => simulate::run(a),
         Command::Bench { command } => bench::run(command),
+        Command::Can { command } => can_cmd::run(command),
     };
     if let Err(f) = result {
         std::process::exit(f.report());

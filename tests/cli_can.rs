@@ -1,0 +1,87 @@
+//! End-to-end: `gustrig can decode` on candump logs, including damaged ones, and `can dump` on
+//! an interface that does not exist (this machine has no SocketCAN).
+
+use std::process::Command;
+
+use gustrig_frames::{DriveCommand, SyncTick};
+
+fn gustrig(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_gustrig"))
+        .args(args)
+        .output()
+        .expect("run gustrig")
+}
+
+fn line(t: &str, f: &gustrig_frames::RawFrame) -> String {
+    let hex: String = f.data().iter().map(|b| format!("{b:02X}")).collect();
+    format!("({t}) vcan0 {:03X}#{hex}", f.id())
+}
+
+#[test]
+fn decode_prints_physical_values_and_reports_bad_lines() {
+    let dir = std::env::temp_dir().join(format!("gustrig-can-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let sync = SyncTick { sync_counter: 7 }.encode().expect("sync");
+    let cmd = DriveCommand {
+        enable: true,
+        quick_stop: false,
+        speed_setpoint_rev_per_s: 6.25,
+        command_counter: 3,
+    }
+    .encode()
+    .expect("cmd");
+    let good = format!("{}\n{}\n", line("1.000000", &sync), line("1.003906", &cmd));
+    let path = dir.join("good.log");
+    std::fs::write(&path, &good).expect("write");
+    let out = gustrig(&["can", "decode", path.to_str().expect("utf8"), "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rows: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("json line"))
+        .collect();
+    assert_eq!(rows.len(), 2);
+    let speed = rows[1]["signals"]
+        .as_object()
+        .expect("signals")
+        .iter()
+        .find(|(k, _)| k.contains("speed"))
+        .and_then(|(_, v)| v.as_f64())
+        .expect("speed signal");
+    assert!((speed - 6.25).abs() < 1e-3, "{speed}");
+
+    // A garbage line and an unknown identifier: the good frames still print, exit 2 names them.
+    let bad = format!(
+        "{}\nthis is not candump\n(2.0) vcan0 7FF#00\n{}\n",
+        line("1.0", &sync),
+        line("1.1", &cmd)
+    );
+    let path = dir.join("bad.log");
+    std::fs::write(&path, bad).expect("write");
+    let out = gustrig(&["can", "decode", path.to_str().expect("utf8")]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("line 2"), "{err}");
+    assert!(err.contains("7FF"), "{err}");
+    assert_eq!(String::from_utf8_lossy(&out.stdout).lines().count(), 2);
+}
+
+#[test]
+fn dump_on_a_missing_interface_is_a_clear_error() {
+    let out = gustrig(&[
+        "can",
+        "dump",
+        "--iface",
+        "vcan-missing0",
+        "--out",
+        "/dev/null",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("vcan-missing0"), "{err}");
+    assert!(!err.contains("panicked"));
+}
