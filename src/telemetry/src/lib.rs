@@ -1,1 +1,15 @@
-//! gustrig-telemetry
+//! gustrig-telemetry: the only crate that touches MCAP files.
+//!
+//! A session is one MCAP file with a fixed set of JSON channels (schemas in `schema.rs`), the
+//! rig config, plan and DBC as attachments, and session metadata. The writer is meant to be
+//! owned by one logger thread (`logger.rs`): `mcap::Writer` compresses in the caller's thread.
+
+pub mod logger;
+pub mod reader;
+pub mod schema;
+pub mod writer;
+
+pub use logger::{LogItem, Logger, LoggerHandle};
+pub use reader::{ChannelInfo, SessionSummary, read_summary};
+pub use schema::{SESSION_SCHEMA_VERSION, Topic};
+pub use writer::{SessionInfo, SessionWriter, TelemetryError};

@@ -1,0 +1,407 @@
+//! Test plans (`rig-config/plans/*.toml`): a sequence of points, validated like the rig config,
+//! expanded once at start-up into flat segments the control step walks without allocating.
+
+use serde::Deserialize;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum PlanError {
+    #[error("{file}: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{file}: {message}")]
+    Syntax { file: String, message: String },
+    #[error("{file}: point[{index}].{key} = {value}: expected {expected}")]
+    Invalid {
+        file: String,
+        index: usize,
+        key: &'static str,
+        value: String,
+        expected: String,
+    },
+    #[error("{file}: the plan has no points")]
+    Empty { file: String },
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanFile {
+    pub plan: PlanHeader,
+    #[serde(default, rename = "point")]
+    pub points: Vec<Point>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanHeader {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Airspeed tolerance before a point may start.
+    #[serde(default = "default_tol")]
+    pub airspeed_tolerance_mps: f64,
+    /// How long to wait for the tunnel to reach a point's airspeed.
+    #[serde(default = "default_wait")]
+    pub airspeed_timeout_s: f64,
+}
+
+fn default_tol() -> f64 {
+    0.5
+}
+fn default_wait() -> f64 {
+    60.0
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, tag = "kind", rename_all = "lowercase")]
+pub enum Point {
+    Static {
+        airspeed_mps: f64,
+        #[serde(default)]
+        support: Option<String>,
+        #[serde(default)]
+        theta0_deg: f64,
+        #[serde(default = "default_settle")]
+        settle_s: f64,
+        record_s: f64,
+    },
+    Harmonic {
+        airspeed_mps: f64,
+        #[serde(default)]
+        support: Option<String>,
+        #[serde(default)]
+        theta0_deg: f64,
+        /// Gust frequencies, dwelled in order.
+        frequencies_hz: Vec<f64>,
+        settle_s: f64,
+        record_s: f64,
+    },
+    Sweep {
+        airspeed_mps: f64,
+        #[serde(default)]
+        support: Option<String>,
+        #[serde(default)]
+        theta0_deg: f64,
+        f1_hz: f64,
+        f2_hz: f64,
+        period_s: f64,
+        repeats: u32,
+    },
+    Hold {
+        duration_s: f64,
+        /// Operator prompt (e.g. "set the bi-beam to 9.7 cm"): the plan pauses until resumed.
+        #[serde(default)]
+        prompt: Option<String>,
+    },
+}
+
+fn default_settle() -> f64 {
+    2.0
+}
+
+/// What the excitation does during a segment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Excitation {
+    Off,
+    Harmonic {
+        frequency_hz: f64,
+    },
+    Sweep {
+        f1_hz: f64,
+        f2_hz: f64,
+        period_s: f64,
+    },
+}
+
+/// One contiguous piece of a plan, in ticks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Segment {
+    pub point_index: usize,
+    pub label: String,
+    /// None for holds: the tunnel speed is left where it is.
+    pub airspeed_mps: Option<f64>,
+    pub support: Option<String>,
+    pub theta0_deg: f64,
+    pub excitation: Excitation,
+    pub settle_ticks: u64,
+    pub record_ticks: u64,
+    pub prompt: Option<String>,
+}
+
+#[derive(Debug, Clone)]
+pub struct TestPlan {
+    pub file: String,
+    pub header: PlanHeader,
+    pub segments: Vec<Segment>,
+}
+
+pub const TICK_HZ: f64 = 256.0;
+
+fn ticks(s: f64) -> u64 {
+    (s * TICK_HZ).round() as u64
+}
+
+impl TestPlan {
+    pub fn load(path: &std::path::Path) -> Result<Self, PlanError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| PlanError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        Self::from_toml_str(&text, &file)
+    }
+
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, PlanError> {
+        let pf: PlanFile = toml::from_str(text).map_err(|e| PlanError::Syntax {
+            file: file.to_string(),
+            message: e.to_string().trim_end().replace('\n', " | "),
+        })?;
+        if pf.points.is_empty() {
+            return Err(PlanError::Empty {
+                file: file.to_string(),
+            });
+        }
+        let bad =
+            |index: usize, key: &'static str, value: String, expected: &str| PlanError::Invalid {
+                file: file.to_string(),
+                index,
+                key,
+                value,
+                expected: expected.to_string(),
+            };
+        let h = &pf.plan;
+        if !(h.airspeed_tolerance_mps > 0.0 && h.airspeed_tolerance_mps < 10.0) {
+            return Err(PlanError::Syntax {
+                file: file.to_string(),
+                message: format!(
+                    "plan.airspeed_tolerance_mps = {}: expected a tolerance in (0, 10) m/s",
+                    h.airspeed_tolerance_mps
+                ),
+            });
+        }
+        let mut segments = Vec::new();
+        for (i, p) in pf.points.iter().enumerate() {
+            let check_u = |u: f64| {
+                if u.is_finite() && (0.0..=89.3).contains(&u) {
+                    Ok(())
+                } else {
+                    Err(bad(
+                        i,
+                        "airspeed_mps",
+                        u.to_string(),
+                        "an airspeed in [0, 89.3] m/s (the tunnel's maximum)",
+                    ))
+                }
+            };
+            let check_dur = |key: &'static str, v: f64, min: f64| {
+                if v.is_finite() && v >= min && v <= 36_000.0 {
+                    Ok(())
+                } else {
+                    Err(bad(
+                        i,
+                        key,
+                        v.to_string(),
+                        &format!("a duration in [{min}, 36000] s"),
+                    ))
+                }
+            };
+            let check_theta = |t: f64| {
+                if t.is_finite() && t.abs() <= 10.0 {
+                    Ok(())
+                } else {
+                    Err(bad(
+                        i,
+                        "theta0_deg",
+                        t.to_string(),
+                        "a root pitch within +-10 deg",
+                    ))
+                }
+            };
+            match p {
+                Point::Static {
+                    airspeed_mps,
+                    support,
+                    theta0_deg,
+                    settle_s,
+                    record_s,
+                } => {
+                    check_u(*airspeed_mps)?;
+                    check_theta(*theta0_deg)?;
+                    check_dur("settle_s", *settle_s, 0.0)?;
+                    check_dur("record_s", *record_s, 1.0 / TICK_HZ)?;
+                    segments.push(Segment {
+                        point_index: i,
+                        label: format!("static {airspeed_mps} m/s"),
+                        airspeed_mps: Some(*airspeed_mps),
+                        support: support.clone(),
+                        theta0_deg: *theta0_deg,
+                        excitation: Excitation::Off,
+                        settle_ticks: ticks(*settle_s),
+                        record_ticks: ticks(*record_s).max(1),
+                        prompt: None,
+                    });
+                }
+                Point::Harmonic {
+                    airspeed_mps,
+                    support,
+                    theta0_deg,
+                    frequencies_hz,
+                    settle_s,
+                    record_s,
+                } => {
+                    check_u(*airspeed_mps)?;
+                    check_theta(*theta0_deg)?;
+                    check_dur("settle_s", *settle_s, 0.0)?;
+                    check_dur("record_s", *record_s, 1.0 / TICK_HZ)?;
+                    if frequencies_hz.is_empty() {
+                        return Err(bad(
+                            i,
+                            "frequencies_hz",
+                            "[]".into(),
+                            "at least one gust frequency",
+                        ));
+                    }
+                    for f in frequencies_hz {
+                        if !(f.is_finite() && *f > 0.0 && *f <= 60.0) {
+                            return Err(bad(
+                                i,
+                                "frequencies_hz",
+                                f.to_string(),
+                                "gust frequencies in (0, 60] Hz",
+                            ));
+                        }
+                        segments.push(Segment {
+                            point_index: i,
+                            label: format!("harmonic {f} Hz at {airspeed_mps} m/s"),
+                            airspeed_mps: Some(*airspeed_mps),
+                            support: support.clone(),
+                            theta0_deg: *theta0_deg,
+                            excitation: Excitation::Harmonic { frequency_hz: *f },
+                            settle_ticks: ticks(*settle_s),
+                            record_ticks: ticks(*record_s).max(1),
+                            prompt: None,
+                        });
+                    }
+                }
+                Point::Sweep {
+                    airspeed_mps,
+                    support,
+                    theta0_deg,
+                    f1_hz,
+                    f2_hz,
+                    period_s,
+                    repeats,
+                } => {
+                    check_u(*airspeed_mps)?;
+                    check_theta(*theta0_deg)?;
+                    check_dur("period_s", *period_s, 0.5)?;
+                    for (key, f) in [("f1_hz", *f1_hz), ("f2_hz", *f2_hz)] {
+                        if !(f.is_finite() && (0.0..=60.0).contains(&f)) {
+                            return Err(bad(i, key, f.to_string(), "a frequency in [0, 60] Hz"));
+                        }
+                    }
+                    if !(1..=1000).contains(repeats) {
+                        return Err(bad(
+                            i,
+                            "repeats",
+                            repeats.to_string(),
+                            "1 to 1000 sweep periods",
+                        ));
+                    }
+                    segments.push(Segment {
+                        point_index: i,
+                        label: format!("sweep {f1_hz}-{f2_hz} Hz at {airspeed_mps} m/s"),
+                        airspeed_mps: Some(*airspeed_mps),
+                        support: support.clone(),
+                        theta0_deg: *theta0_deg,
+                        excitation: Excitation::Sweep {
+                            f1_hz: *f1_hz,
+                            f2_hz: *f2_hz,
+                            period_s: *period_s,
+                        },
+                        settle_ticks: 0,
+                        record_ticks: ticks(*period_s) * u64::from(*repeats),
+                        prompt: None,
+                    });
+                }
+                Point::Hold { duration_s, prompt } => {
+                    check_dur("duration_s", *duration_s, 0.0)?;
+                    segments.push(Segment {
+                        point_index: i,
+                        label: prompt.clone().unwrap_or_else(|| "hold".into()),
+                        airspeed_mps: None,
+                        support: None,
+                        theta0_deg: 0.0,
+                        excitation: Excitation::Off,
+                        settle_ticks: 0,
+                        record_ticks: ticks(*duration_s),
+                        prompt: prompt.clone(),
+                    });
+                }
+            }
+        }
+        Ok(Self {
+            file: file.to_string(),
+            header: pf.plan,
+            segments,
+        })
+    }
+
+    /// Rig time the plan needs when every wait is immediate.
+    pub fn nominal_duration_s(&self) -> f64 {
+        self.segments
+            .iter()
+            .map(|s| (s.settle_ticks + s.record_ticks) as f64 / TICK_HZ)
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn expands_harmonic_lists_and_names_bad_keys() {
+        let t = r#"
+[plan]
+name = "t"
+[[point]]
+kind = "harmonic"
+airspeed_mps = 18.5
+frequencies_hz = [2.0, 12.5]
+settle_s = 1.0
+record_s = 4.0
+[[point]]
+kind = "sweep"
+airspeed_mps = 25.0
+f1_hz = 0.0
+f2_hz = 40.0
+period_s = 4.0
+repeats = 2
+"#;
+        let p = TestPlan::from_toml_str(t, "t.toml").expect("valid");
+        assert_eq!(p.segments.len(), 3);
+        assert_eq!(p.segments[0].record_ticks, 1024);
+        assert_eq!(p.segments[2].record_ticks, 2048);
+        let e = TestPlan::from_toml_str(&t.replace("12.5", "-3.0"), "t.toml").expect_err("bad f");
+        assert!(
+            e.to_string().contains("point[0].frequencies_hz = -3"),
+            "{e}"
+        );
+        let e = TestPlan::from_toml_str(
+            &t.replace("repeats = 2", "repeats = 2\nbogus = 1"),
+            "t.toml",
+        )
+        .expect_err("unknown key");
+        assert!(e.to_string().contains("bogus"), "{e}");
+        let e = TestPlan::from_toml_str(
+            &t.replace("airspeed_mps = 25.0", "airspeed_mps = 250.0"),
+            "t.toml",
+        )
+        .expect_err("speed");
+        assert!(e.to_string().contains("point[1].airspeed_mps = 250"), "{e}");
+    }
+}

@@ -1,0 +1,152 @@
+//! What one control tick produces: the TickRecord (logged, replayed, compared bit for bit) and
+//! events. Plain `Copy` data so the step can emit it without allocating.
+
+use serde::Serialize;
+
+/// Channels of the DAQ node, in record order.
+pub const CHANNELS: [&str; 6] = [
+    "root_displacement_m",
+    "midspan_flap_accel_mps2",
+    "tip_flap_accel_mps2",
+    "tip_lag_accel_mps2",
+    "body_flap_accel_mps2",
+    "gust_angle_rad",
+];
+pub const N_CHANNELS: usize = CHANNELS.len();
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum SupervisorState {
+    /// Excitation off, waiting for the operator to start (pre-arm checks run here).
+    #[default]
+    Safe,
+    /// Start requested and pre-arm checks passed; the plan begins on the next tick.
+    Armed,
+    Running,
+    /// Operator pause or prompt: excitation off, plan position kept.
+    Holding,
+    /// A trip: quick-stop commanded, waiting for the drive to stop.
+    Aborting,
+    /// Stopped after a trip; only a re-arm (which re-runs the pre-arm checks) leaves it.
+    Latched,
+    /// The plan completed.
+    Complete,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    #[default]
+    Idle,
+    WaitAirspeed,
+    Settle,
+    Record,
+    Prompt,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "trip")]
+pub enum Trip {
+    ChannelStale { channel: u8 },
+    HeartbeatLost { node: u8 },
+    UnexpectedBootUp { node: u8 },
+    DriveAckTimeout,
+    DriveFault,
+    BusOff,
+    ErrorPassive,
+    TipAccelLimit,
+    RootDisplacementLimit,
+    RscOverspeed,
+    AirspeedAboveFlutterMargin,
+    AirspeedTimeout,
+    LoopOverruns,
+    LoggerFailure,
+    OperatorAbort,
+    EmergencyStop { source_node: u8 },
+}
+
+impl Trip {
+    pub fn describe(&self) -> String {
+        match self {
+            Trip::ChannelStale { channel } => format!(
+                "channel {} stale",
+                CHANNELS.get(usize::from(*channel)).copied().unwrap_or("?")
+            ),
+            Trip::HeartbeatLost { node } => format!("heartbeat of node 0x{node:02X} lost"),
+            Trip::UnexpectedBootUp { node } => format!("node 0x{node:02X} rebooted"),
+            Trip::DriveAckTimeout => "drive did not acknowledge the command in time".into(),
+            Trip::DriveFault => "drive reports a fault".into(),
+            Trip::BusOff => "CAN bus-off".into(),
+            Trip::ErrorPassive => "CAN error-passive".into(),
+            Trip::TipAccelLimit => "tip acceleration over its hard limit".into(),
+            Trip::RootDisplacementLimit => "root displacement over its hard limit".into(),
+            Trip::RscOverspeed => "RSC speed over its limit".into(),
+            Trip::AirspeedAboveFlutterMargin => {
+                "airspeed above the allowed fraction of the predicted flutter speed".into()
+            }
+            Trip::AirspeedTimeout => "tunnel did not reach the point's airspeed in time".into(),
+            Trip::LoopOverruns => "too many consecutive loop overruns".into(),
+            Trip::LoggerFailure => "logger failure (no record means no valid test)".into(),
+            Trip::OperatorAbort => "operator abort".into(),
+            Trip::EmergencyStop { source_node } => {
+                format!("emergency stop from node 0x{source_node:02X}")
+            }
+        }
+    }
+}
+
+/// Discrete happenings of a tick (at most one per tick; the record carries the state anyway).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case", tag = "event")]
+pub enum Event {
+    Armed,
+    PreArmRefused { reason: PreArmFailure },
+    SegmentStarted { segment: u32 },
+    RecordStarted { segment: u32 },
+    SegmentFinished { segment: u32 },
+    PromptWaiting { segment: u32 },
+    Paused,
+    Resumed,
+    Tripped { trip: Trip },
+    ExcitationStopped,
+    PlanComplete,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PreArmFailure {
+    NodeNotOperational { node: u8 },
+    NoFreshSamples,
+    Latched,
+}
+
+/// Everything the loop decided in one tick. Replay recomputes these and compares them bit for
+/// bit, so every field is a deterministic function of the inputs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct TickRecord {
+    pub tick: u64,
+    pub time_ns: u64,
+    pub state: SupervisorState,
+    pub phase: Phase,
+    pub segment: u32,
+    pub recording: bool,
+    pub trip: Option<Trip>,
+    /// Latest value per channel (SI units, see CHANNELS) and the tick it was sampled at.
+    pub values: [f64; N_CHANNELS],
+    pub sample_age_ticks: [u32; N_CHANNELS],
+    pub saturated_mask: u8,
+    pub fault_mask: u8,
+    pub airspeed_mps: f64,
+    pub target_airspeed_mps: f64,
+    pub drive_speed_rev_per_s: f64,
+    pub cylinder_angle_rad: f64,
+    pub drive_state: u8,
+    pub gust_frequency_hz: f64,
+    pub cmd_enable: bool,
+    pub cmd_quick_stop: bool,
+    pub cmd_speed_rev_per_s: f64,
+    pub cmd_counter: u8,
+    pub frames_rx: u16,
+    pub decode_errors: u16,
+    pub overruns: u32,
+}

@@ -1,0 +1,600 @@
+//! The pure control step: frames in, frames and a TickRecord out. No I/O, no clock, no
+//! allocation after construction (time is tick × 3 906 250 ns).
+
+use gustrig_frames::{
+    DriveCommand, DriveState, EmergencyStop, Frame, Heartbeat, NmtState, NodeId, RawFrame,
+    SyncTick, timing,
+};
+
+use super::plan::{Excitation, Segment, TestPlan};
+use super::record::{Event, N_CHANNELS, Phase, PreArmFailure, SupervisorState, TickRecord, Trip};
+use crate::can::BusEvent;
+
+pub const TICK_NS: u64 = timing::SYNC_PERIOD_NS;
+const TICK_HZ: f64 = 256.0;
+/// Frames the step may emit in one tick: SYNC, drive command, heartbeat, emergency stop.
+pub const MAX_TX: usize = 4;
+
+/// Limits and timeouts, resolved from the rig config before the loop starts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ControlLimits {
+    pub gust_frequency_ratio: f64,
+    pub max_rsc_speed_rev_per_s: f64,
+    pub max_tip_accel_mps2: f64,
+    pub max_root_displacement_m: f64,
+    pub stale_sample_ticks: u32,
+    pub heartbeat_timeout_ticks: u32,
+    pub drive_ack_timeout_ticks: u32,
+    pub max_consecutive_overruns: u32,
+    /// Highest airspeed allowed: predicted flutter speed / margin.
+    pub airspeed_limit_mps: f64,
+    pub airspeed_tolerance_mps: f64,
+    pub airspeed_timeout_ticks: u64,
+    /// Ticks to wait for the drive to stop after a trip before latching anyway.
+    pub stop_timeout_ticks: u32,
+}
+
+/// Operator commands, delivered at most one per tick.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OperatorCommand {
+    #[default]
+    None,
+    Start,
+    Pause,
+    Resume,
+    Abort,
+}
+
+/// What the runner hands the step each tick.
+#[derive(Debug, Clone, Copy)]
+pub struct TickInputs<'a> {
+    pub frames: &'a [RawFrame],
+    pub bus_events: &'a [BusEvent],
+    pub operator: OperatorCommand,
+    /// The previous period overran its deadline (real clock only).
+    pub overrun: bool,
+    pub logger_failed: bool,
+}
+
+#[derive(Debug, Clone, Copy)]
+pub struct TickOutputs {
+    pub tx: [Option<RawFrame>; MAX_TX],
+    pub record: TickRecord,
+    pub event: Option<Event>,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct NodeWatch {
+    last_heartbeat_tick: Option<u64>,
+    state: NmtState,
+    ever_operational: bool,
+}
+
+const NODES: [NodeId; 3] = [NodeId::Daq, NodeId::Drive, NodeId::Tunnel];
+
+/// The controller's whole state. Clone it to fork a replay.
+#[derive(Debug, Clone)]
+pub struct Controller {
+    limits: ControlLimits,
+    segments: Vec<Segment>,
+    tick: u64,
+    sync_counter: u8,
+    state: SupervisorState,
+    phase: Phase,
+    segment: usize,
+    phase_tick: u64,
+    values: [f64; N_CHANNELS],
+    sample_tick: [Option<u64>; N_CHANNELS],
+    saturated_mask: u8,
+    fault_mask: u8,
+    airspeed_mps: f64,
+    airspeed_tick: Option<u64>,
+    drive_speed: f64,
+    cylinder_angle: f64,
+    drive_state: DriveState,
+    drive_fault: bool,
+    drive_ack: u8,
+    cmd: DriveCommand,
+    cmd_changed_tick: u64,
+    nodes: [NodeWatch; 3],
+    consecutive_overruns: u32,
+    overruns: u32,
+    trip: Option<Trip>,
+    stop_tick: u64,
+    pending_event: Option<Event>,
+}
+
+fn node_slot(n: NodeId) -> Option<usize> {
+    NODES.iter().position(|x| *x == n)
+}
+
+impl Controller {
+    pub fn new(plan: &TestPlan, limits: ControlLimits) -> Self {
+        Self {
+            limits,
+            segments: plan.segments.clone(),
+            tick: 0,
+            sync_counter: 0,
+            state: SupervisorState::Safe,
+            phase: Phase::Idle,
+            segment: 0,
+            phase_tick: 0,
+            values: [0.0; N_CHANNELS],
+            sample_tick: [None; N_CHANNELS],
+            saturated_mask: 0,
+            fault_mask: 0,
+            airspeed_mps: 0.0,
+            airspeed_tick: None,
+            drive_speed: 0.0,
+            cylinder_angle: 0.0,
+            drive_state: DriveState::Disabled,
+            drive_fault: false,
+            drive_ack: 0,
+            cmd: DriveCommand {
+                enable: false,
+                quick_stop: false,
+                speed_setpoint_rev_per_s: 0.0,
+                command_counter: 0,
+            },
+            cmd_changed_tick: 0,
+            nodes: [NodeWatch::default(); 3],
+            consecutive_overruns: 0,
+            overruns: 0,
+            trip: None,
+            stop_tick: 0,
+            pending_event: None,
+        }
+    }
+
+    pub fn state(&self) -> SupervisorState {
+        self.state
+    }
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+    pub fn segments(&self) -> &[Segment] {
+        &self.segments
+    }
+    pub fn trip(&self) -> Option<Trip> {
+        self.trip
+    }
+
+    fn event(&mut self, e: Event) {
+        // One event per tick; a trip always wins over bookkeeping events.
+        if self.pending_event.is_none() || matches!(e, Event::Tripped { .. }) {
+            self.pending_event = Some(e);
+        }
+    }
+
+    fn trip_now(&mut self, t: Trip) {
+        if matches!(
+            self.state,
+            SupervisorState::Aborting | SupervisorState::Latched
+        ) {
+            return;
+        }
+        self.trip = Some(t);
+        self.state = SupervisorState::Aborting;
+        self.stop_tick = self.tick;
+        self.event(Event::Tripped { trip: t });
+    }
+
+    fn ingest(&mut self, frames: &[RawFrame]) -> u16 {
+        let mut errors = 0u16;
+        let expected_sync = self.sync_counter.wrapping_sub(1);
+        for raw in frames {
+            let Ok(frame) = Frame::decode(raw) else {
+                errors = errors.saturating_add(1);
+                continue;
+            };
+            match frame {
+                Frame::DaqSampleA(a) if a.sync_counter == expected_sync => {
+                    self.put(0, a.root_displacement_m, a.root_displacement_status);
+                    self.put(1, a.mid_flap_accel_mps2, a.mid_flap_accel_status);
+                    self.put(2, a.tip_flap_accel_mps2, a.tip_flap_accel_status);
+                }
+                Frame::DaqSampleB(b) if b.sync_counter == expected_sync => {
+                    self.put(3, b.tip_lag_accel_mps2, b.tip_lag_accel_status);
+                    self.put(4, b.body_accel_mps2, b.body_accel_status);
+                    if b.gust_probe_present {
+                        self.put(5, b.gust_angle_rad, b.gust_angle_status);
+                    }
+                }
+                Frame::DriveStatus(d) => {
+                    self.drive_speed = d.speed_rev_per_s;
+                    self.cylinder_angle = d.cylinder_angle_rad;
+                    self.drive_state = d.state;
+                    self.drive_ack = d.command_counter_ack;
+                    self.drive_fault = d.state == DriveState::Fault;
+                }
+                Frame::TunnelStatus(t) => {
+                    self.airspeed_mps = t.airspeed_mps;
+                    self.airspeed_tick = Some(self.tick);
+                }
+                Frame::Heartbeat(h) => self.heartbeat(h),
+                Frame::EmergencyStop(EmergencyStop { source_node, .. }) => {
+                    self.trip_now(Trip::EmergencyStop { source_node });
+                }
+                // Samples of another SYNC (late or duplicated) are not this tick's sample.
+                _ => {}
+            }
+        }
+        errors
+    }
+
+    fn put(&mut self, ch: usize, v: f64, st: gustrig_frames::ChannelStatus) {
+        self.values[ch] = v;
+        self.sample_tick[ch] = Some(self.tick);
+        let bit = 1u8 << ch;
+        self.saturated_mask = (self.saturated_mask & !bit) | if st.saturated { bit } else { 0 };
+        self.fault_mask = (self.fault_mask & !bit) | if st.fault { bit } else { 0 };
+    }
+
+    fn heartbeat(&mut self, h: Heartbeat) {
+        let Some(i) = node_slot(h.node) else { return };
+        let w = &mut self.nodes[i];
+        w.last_heartbeat_tick = Some(self.tick);
+        let rebooted = w.ever_operational && h.state == NmtState::BootUp;
+        w.state = h.state;
+        if h.state == NmtState::Operational {
+            w.ever_operational = true;
+        }
+        if rebooted
+            && matches!(
+                self.state,
+                SupervisorState::Running | SupervisorState::Armed | SupervisorState::Holding
+            )
+        {
+            self.trip_now(Trip::UnexpectedBootUp { node: h.node as u8 });
+        }
+    }
+
+    fn pre_arm(&self) -> Result<(), PreArmFailure> {
+        for (i, n) in NODES.iter().enumerate() {
+            let w = &self.nodes[i];
+            let alive = w
+                .last_heartbeat_tick
+                .is_some_and(|t| self.tick - t <= u64::from(self.limits.heartbeat_timeout_ticks));
+            if !alive || w.state != NmtState::Operational {
+                return Err(PreArmFailure::NodeNotOperational { node: *n as u8 });
+            }
+        }
+        if self.sample_tick[..5].iter().any(|t| t.is_none()) {
+            return Err(PreArmFailure::NoFreshSamples);
+        }
+        Ok(())
+    }
+
+    fn supervise(&mut self, inp: &TickInputs<'_>) {
+        for ev in inp.bus_events {
+            match ev {
+                BusEvent::BusOff => self.trip_now(Trip::BusOff),
+                BusEvent::ErrorPassive => self.trip_now(Trip::ErrorPassive),
+                _ => {}
+            }
+        }
+        if inp.logger_failed {
+            self.trip_now(Trip::LoggerFailure);
+        }
+        if inp.overrun {
+            self.consecutive_overruns += 1;
+            self.overruns += 1;
+        } else {
+            self.consecutive_overruns = 0;
+        }
+        if !matches!(
+            self.state,
+            SupervisorState::Running | SupervisorState::Holding | SupervisorState::Armed
+        ) {
+            return;
+        }
+        if self.consecutive_overruns > self.limits.max_consecutive_overruns {
+            self.trip_now(Trip::LoopOverruns);
+        }
+        for (i, n) in NODES.iter().enumerate() {
+            let late = match self.nodes[i].last_heartbeat_tick {
+                Some(t) => self.tick - t > u64::from(self.limits.heartbeat_timeout_ticks),
+                None => true,
+            };
+            if late {
+                self.trip_now(Trip::HeartbeatLost { node: *n as u8 });
+            }
+        }
+        for ch in 0..5 {
+            let stale = match self.sample_tick[ch] {
+                Some(t) => self.tick - t > u64::from(self.limits.stale_sample_ticks),
+                None => true,
+            };
+            if stale {
+                self.trip_now(Trip::ChannelStale { channel: ch as u8 });
+            }
+        }
+        if self.values[2].abs() > self.limits.max_tip_accel_mps2 || self.saturated_mask & 0b100 != 0
+        {
+            self.trip_now(Trip::TipAccelLimit);
+        }
+        if self.values[0].abs() > self.limits.max_root_displacement_m
+            || self.saturated_mask & 1 != 0
+        {
+            self.trip_now(Trip::RootDisplacementLimit);
+        }
+        if self.drive_speed.abs() > self.limits.max_rsc_speed_rev_per_s {
+            self.trip_now(Trip::RscOverspeed);
+        }
+        if self.airspeed_tick.is_some() && self.airspeed_mps > self.limits.airspeed_limit_mps {
+            self.trip_now(Trip::AirspeedAboveFlutterMargin);
+        }
+        if self.drive_fault && self.cmd.enable {
+            self.trip_now(Trip::DriveFault);
+        }
+        if self.cmd.command_counter != self.drive_ack
+            && self.tick - self.cmd_changed_tick > u64::from(self.limits.drive_ack_timeout_ticks)
+        {
+            self.trip_now(Trip::DriveAckTimeout);
+        }
+    }
+
+    /// Gust frequency the excitation wants now (0 = off).
+    fn excitation_hz(&self) -> f64 {
+        if self.state != SupervisorState::Running {
+            return 0.0;
+        }
+        let Some(seg) = self.segments.get(self.segment) else {
+            return 0.0;
+        };
+        if !matches!(self.phase, Phase::Settle | Phase::Record) {
+            return 0.0;
+        }
+        match seg.excitation {
+            Excitation::Off => 0.0,
+            Excitation::Harmonic { frequency_hz } => frequency_hz,
+            Excitation::Sweep {
+                f1_hz,
+                f2_hz,
+                period_s,
+            } => {
+                let t = self.phase_tick as f64 / TICK_HZ;
+                let tl = t % period_s;
+                f1_hz + (f2_hz - f1_hz) * tl / period_s
+            }
+        }
+    }
+
+    fn start_segment(&mut self) {
+        self.phase_tick = 0;
+        match self.segments.get(self.segment) {
+            None => {
+                self.state = SupervisorState::Complete;
+                self.phase = Phase::Idle;
+                self.event(Event::PlanComplete);
+            }
+            Some(seg) => {
+                self.phase = if seg.prompt.is_some() {
+                    Phase::Prompt
+                } else if seg.airspeed_mps.is_some() {
+                    Phase::WaitAirspeed
+                } else {
+                    Phase::Record
+                };
+                if self.phase == Phase::Prompt {
+                    self.state = SupervisorState::Holding;
+                    self.event(Event::PromptWaiting {
+                        segment: self.segment as u32,
+                    });
+                } else {
+                    self.event(Event::SegmentStarted {
+                        segment: self.segment as u32,
+                    });
+                }
+            }
+        }
+    }
+
+    fn advance_plan(&mut self) {
+        if self.state != SupervisorState::Running {
+            return;
+        }
+        let Some(seg) = self.segments.get(self.segment) else {
+            return;
+        };
+        let (settle, record, target) = (seg.settle_ticks, seg.record_ticks, seg.airspeed_mps);
+        self.phase_tick += 1;
+        match self.phase {
+            Phase::WaitAirspeed => {
+                let u = target.unwrap_or(self.airspeed_mps);
+                if (self.airspeed_mps - u).abs() <= self.limits.airspeed_tolerance_mps
+                    && self.airspeed_tick.is_some()
+                {
+                    self.phase = Phase::Settle;
+                    self.phase_tick = 0;
+                } else if self.phase_tick > self.limits.airspeed_timeout_ticks {
+                    self.trip_now(Trip::AirspeedTimeout);
+                }
+            }
+            Phase::Settle => {
+                if self.phase_tick >= settle {
+                    self.phase = Phase::Record;
+                    self.phase_tick = 0;
+                    self.event(Event::RecordStarted {
+                        segment: self.segment as u32,
+                    });
+                }
+            }
+            Phase::Record => {
+                if self.phase_tick >= record {
+                    self.event(Event::SegmentFinished {
+                        segment: self.segment as u32,
+                    });
+                    self.segment += 1;
+                    self.start_segment();
+                }
+            }
+            Phase::Prompt | Phase::Idle => {}
+        }
+    }
+
+    fn operator(&mut self, c: OperatorCommand) {
+        match c {
+            OperatorCommand::None => {}
+            OperatorCommand::Start => match self.state {
+                SupervisorState::Safe | SupervisorState::Latched => {
+                    if self.state == SupervisorState::Latched {
+                        // Re-arming after a trip restarts the interrupted segment.
+                        self.trip = None;
+                    }
+                    match self.pre_arm() {
+                        Ok(()) => {
+                            self.state = SupervisorState::Armed;
+                            self.event(Event::Armed);
+                        }
+                        Err(reason) => self.event(Event::PreArmRefused { reason }),
+                    }
+                }
+                _ => {}
+            },
+            OperatorCommand::Pause => {
+                if self.state == SupervisorState::Running {
+                    self.state = SupervisorState::Holding;
+                    self.event(Event::Paused);
+                }
+            }
+            OperatorCommand::Resume => {
+                if self.state == SupervisorState::Holding {
+                    self.state = SupervisorState::Running;
+                    if self.phase == Phase::Prompt {
+                        self.phase = Phase::Record;
+                        self.phase_tick = 0;
+                    } else {
+                        // The excitation stopped while holding: settle again before recording.
+                        self.phase = Phase::WaitAirspeed;
+                        self.phase_tick = 0;
+                    }
+                    self.event(Event::Resumed);
+                }
+            }
+            OperatorCommand::Abort => self.trip_now(Trip::OperatorAbort),
+        }
+    }
+
+    fn command(&mut self) {
+        let f = self.excitation_hz();
+        let aborting = matches!(
+            self.state,
+            SupervisorState::Aborting | SupervisorState::Latched
+        );
+        let want = DriveCommand {
+            enable: f > 0.0 && !aborting,
+            quick_stop: aborting,
+            speed_setpoint_rev_per_s: if aborting {
+                0.0
+            } else {
+                (f / self.limits.gust_frequency_ratio).min(self.limits.max_rsc_speed_rev_per_s)
+            },
+            command_counter: self.cmd.command_counter,
+        };
+        let changed = want.enable != self.cmd.enable
+            || want.quick_stop != self.cmd.quick_stop
+            || (want.speed_setpoint_rev_per_s - self.cmd.speed_setpoint_rev_per_s).abs() > 1e-9;
+        if changed {
+            // The ack deadline runs from the first unacknowledged change.
+            if self.cmd.command_counter == self.drive_ack {
+                self.cmd_changed_tick = self.tick;
+            }
+            self.cmd = DriveCommand {
+                command_counter: self.cmd.command_counter.wrapping_add(1),
+                ..want
+            };
+        }
+    }
+
+    /// One tick. `inputs.frames` are the frames received since the previous tick.
+    pub fn step(&mut self, inputs: &TickInputs<'_>) -> TickOutputs {
+        self.pending_event = None;
+        let decode_errors = self.ingest(inputs.frames);
+        self.operator(inputs.operator);
+        if self.state == SupervisorState::Armed {
+            self.state = SupervisorState::Running;
+            if self.phase == Phase::Idle || self.segment >= self.segments.len() {
+                self.segment = self.segment.min(self.segments.len());
+                self.start_segment();
+            } else {
+                self.phase = Phase::WaitAirspeed;
+                self.phase_tick = 0;
+            }
+        } else {
+            self.advance_plan();
+        }
+        self.supervise(inputs);
+        if self.state == SupervisorState::Aborting {
+            let stopped = self.drive_speed.abs() < 0.05
+                && matches!(
+                    self.drive_state,
+                    DriveState::Disabled | DriveState::Ready | DriveState::Fault
+                );
+            if stopped || self.tick - self.stop_tick > u64::from(self.limits.stop_timeout_ticks) {
+                self.state = SupervisorState::Latched;
+                self.event(Event::ExcitationStopped);
+            }
+        }
+        self.command();
+
+        let mut tx = [None; MAX_TX];
+        tx[0] = SyncTick {
+            sync_counter: self.sync_counter,
+        }
+        .encode()
+        .ok();
+        tx[1] = self.cmd.encode().ok();
+        // 50 ms controller heartbeat: every 12.8 ticks, so every 12th tick (46.9 ms).
+        if self.tick.is_multiple_of(12) {
+            tx[2] = Heartbeat {
+                node: NodeId::Controller,
+                state: NmtState::Operational,
+            }
+            .encode()
+            .ok();
+        }
+        let mut rec = TickRecord {
+            tick: self.tick,
+            time_ns: self.tick * TICK_NS,
+            state: self.state,
+            phase: self.phase,
+            segment: self.segment as u32,
+            recording: self.state == SupervisorState::Running && self.phase == Phase::Record,
+            trip: self.trip,
+            values: self.values,
+            sample_age_ticks: [u32::MAX; N_CHANNELS],
+            saturated_mask: self.saturated_mask,
+            fault_mask: self.fault_mask,
+            airspeed_mps: self.airspeed_mps,
+            target_airspeed_mps: self
+                .segments
+                .get(self.segment)
+                .and_then(|s| s.airspeed_mps)
+                .unwrap_or(self.airspeed_mps),
+            drive_speed_rev_per_s: self.drive_speed,
+            cylinder_angle_rad: self.cylinder_angle,
+            drive_state: self.drive_state as u8,
+            gust_frequency_hz: self.drive_speed * self.limits.gust_frequency_ratio,
+            cmd_enable: self.cmd.enable,
+            cmd_quick_stop: self.cmd.quick_stop,
+            cmd_speed_rev_per_s: self.cmd.speed_setpoint_rev_per_s,
+            cmd_counter: self.cmd.command_counter,
+            frames_rx: inputs.frames.len().min(u16::MAX as usize) as u16,
+            decode_errors,
+            overruns: self.overruns,
+        };
+        for (age, t) in rec.sample_age_ticks.iter_mut().zip(self.sample_tick) {
+            if let Some(t) = t {
+                *age = (self.tick - t).min(u64::from(u32::MAX)) as u32;
+            }
+        }
+        self.tick += 1;
+        self.sync_counter = self.sync_counter.wrapping_add(1);
+        TickOutputs {
+            tx,
+            record: rec,
+            event: self.pending_event,
+        }
+    }
+}

@@ -1,0 +1,135 @@
+//! The live predictor: the aeroelastic model fed with the measured airspeed and the gust
+//! reconstructed from the drive's cylinder angle and the generator calibration, producing a
+//! predicted value per sensor channel for every tick, and residuals (measured − predicted).
+//!
+//! It consumes TickRecords off the real-time thread; the loop never waits for it.
+
+use gustrig_model::{
+    Flow, GustCalibration, GustInput, GustSignal, Model, ModelError, ModelParams, SampledGust,
+};
+use serde::Serialize;
+
+use crate::control::TickRecord;
+use crate::control::step::TICK_NS;
+
+/// Model channels compared with the DAQ channels 0..5 (root, mid, tip, lag, body).
+pub const PREDICTED_CHANNELS: usize = 5;
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Prediction {
+    pub tick: u64,
+    pub predicted: [f64; PREDICTED_CHANNELS],
+    pub residual: [f64; PREDICTED_CHANNELS],
+    pub gust_angle_rad: f64,
+    /// Set by the runner when this prediction arrived after its tick had been logged.
+    pub late: bool,
+}
+
+#[derive(Debug, Clone)]
+pub struct Predictor {
+    model: Model,
+    cal: GustCalibration,
+    ratio: f64,
+    steps_per_tick: usize,
+    last_angle: Option<f64>,
+    unwrapped_rad: f64,
+    airspeed_mps: f64,
+}
+
+impl Predictor {
+    /// `params` are the predictor's model parameters for the planned support; `ratio` maps
+    /// the cylinder angle to the gust phase (two gust cycles per revolution).
+    pub fn new(
+        params: ModelParams,
+        cal: GustCalibration,
+        ratio: f64,
+        theta0_rad: f64,
+    ) -> Result<Self, ModelError> {
+        let steps_per_tick = ((TICK_NS as f64 * 1e-9) / params.dt_s).round().max(1.0) as usize;
+        let gust = GustInput::uniform(GustSignal::Sampled(SampledGust::with_capacity(64)));
+        let model = Model::new(
+            params,
+            Flow {
+                airspeed_mps: 0.0,
+                theta0_rad,
+            },
+            gust,
+        )?;
+        Ok(Self {
+            model,
+            cal,
+            ratio,
+            steps_per_tick,
+            last_angle: None,
+            unwrapped_rad: 0.0,
+            airspeed_mps: 0.0,
+        })
+    }
+
+    /// Gust angle the generator makes at this tick: calibrated amplitudes at the measured
+    /// airspeed and gust frequency, phase from the cylinder angle (paper Eq. 10, dphi = 0).
+    fn gust_angle(&mut self, rec: &TickRecord) -> f64 {
+        let a = rec.cylinder_angle_rad;
+        if let Some(prev) = self.last_angle {
+            let mut d = a - prev;
+            // The angle is reported in [0, 2 pi): unwrap by the shortest way round.
+            if d > std::f64::consts::PI {
+                d -= std::f64::consts::TAU;
+            } else if d < -std::f64::consts::PI {
+                d += std::f64::consts::TAU;
+            }
+            self.unwrapped_rad += d;
+        } else {
+            self.unwrapped_rad = a;
+        }
+        self.last_angle = Some(a);
+        let f = rec.drive_speed_rev_per_s.abs() * self.ratio;
+        if f < 1e-3 {
+            return 0.0;
+        }
+        let (a1, a2) = self.cal.amplitudes_rad(rec.airspeed_mps, f);
+        let phase = self.ratio * self.unwrapped_rad;
+        a1 * phase.sin() + a2 * (2.0 * phase).sin()
+    }
+
+    /// Advances the model over one tick and returns the prediction aligned with it.
+    pub fn on_tick(&mut self, rec: &TickRecord) -> Result<Prediction, ModelError> {
+        let t = rec.time_ns as f64 * 1e-9;
+        let alpha = self.gust_angle(rec);
+        if let GustSignal::Sampled(s) = &mut self.model.gust_mut().signal {
+            s.push(t, alpha)?;
+        }
+        if (rec.airspeed_mps - self.airspeed_mps).abs() > 0.05 {
+            self.airspeed_mps = rec.airspeed_mps.max(0.0);
+            let mut flow = self.model.flow();
+            flow.airspeed_mps = self.airspeed_mps;
+            self.model.set_flow(flow)?;
+        }
+        for _ in 0..self.steps_per_tick {
+            if self.model.time_s() + 1e-12 >= t {
+                break;
+            }
+            self.model.step()?;
+        }
+        let o = self.model.outputs();
+        let predicted = [
+            o.root_displacement_m,
+            o.midspan_flap_accel_mps2,
+            o.tip_flap_accel_mps2,
+            o.tip_lag_accel_mps2,
+            o.body_flap_accel_mps2,
+        ];
+        let mut residual = [0.0; PREDICTED_CHANNELS];
+        for (i, r) in residual.iter_mut().enumerate() {
+            let measured = rec.values.get(i).copied().unwrap_or(0.0);
+            *r = measured - predicted[i];
+        }
+        Ok(Prediction {
+            tick: rec.tick,
+            predicted,
+            residual,
+            gust_angle_rad: alpha,
+            late: false,
+        })
+    }
+}

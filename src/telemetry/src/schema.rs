@@ -1,0 +1,66 @@
+//! The session's channels and their JSON schemas.
+
+/// Bumped whenever a channel's payload changes incompatibly; readers accept all earlier ones.
+pub const SESSION_SCHEMA_VERSION: u32 = 1;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Topic {
+    CanRx,
+    CanTx,
+    Tick,
+    Prediction,
+    Event,
+    PointResult,
+}
+
+impl Topic {
+    pub const ALL: [Topic; 6] = [
+        Topic::CanRx,
+        Topic::CanTx,
+        Topic::Tick,
+        Topic::Prediction,
+        Topic::Event,
+        Topic::PointResult,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Topic::CanRx => "/can/rx",
+            Topic::CanTx => "/can/tx",
+            Topic::Tick => "/controller/tick",
+            Topic::Prediction => "/predictor/prediction",
+            Topic::Event => "/controller/events",
+            Topic::PointResult => "/controller/point_results",
+        }
+    }
+
+    pub fn schema_name(self) -> &'static str {
+        match self {
+            Topic::CanRx | Topic::CanTx => "gustrig.CanFrame",
+            Topic::Tick => "gustrig.TickRecord",
+            Topic::Prediction => "gustrig.Prediction",
+            Topic::Event => "gustrig.Event",
+            Topic::PointResult => "gustrig.PointResult",
+        }
+    }
+
+    pub fn schema(self) -> &'static str {
+        match self {
+            Topic::CanRx | Topic::CanTx => {
+                r#"{"type":"object","properties":{"time_ns":{"type":"integer"},"id":{"type":"integer"},"dlc":{"type":"integer"},"data":{"type":"string","description":"hex bytes"}},"required":["time_ns","id","dlc","data"]}"#
+            }
+            Topic::Tick => {
+                r#"{"type":"object","description":"one control tick (256 Hz); values in SI units, see channel names","properties":{"tick":{"type":"integer"},"time_ns":{"type":"integer"},"state":{"type":"string"},"phase":{"type":"string"},"segment":{"type":"integer"},"recording":{"type":"boolean"},"values":{"type":"array","items":{"type":"number"}},"airspeed_mps":{"type":"number"},"drive_speed_rev_per_s":{"type":"number"},"cylinder_angle_rad":{"type":"number"},"cmd_speed_rev_per_s":{"type":"number"}}}"#
+            }
+            Topic::Prediction => {
+                r#"{"type":"object","properties":{"tick":{"type":"integer"},"late":{"type":"boolean"},"predicted":{"type":"array","items":{"type":"number"}},"residual":{"type":"array","items":{"type":"number"}},"gust_angle_rad":{"type":"number"}}}"#
+            }
+            Topic::Event => {
+                r#"{"type":"object","properties":{"tick":{"type":"integer"},"event":{"type":"string"},"text":{"type":"string"}}}"#
+            }
+            Topic::PointResult => {
+                r#"{"type":"object","properties":{"segment":{"type":"integer"},"label":{"type":"string"},"measured_rms":{"type":"object"},"predicted_rms":{"type":"object"}}}"#
+            }
+        }
+    }
+}

@@ -1,0 +1,206 @@
+//! MCAP session writer.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+
+use thiserror::Error;
+
+use crate::schema::{SESSION_SCHEMA_VERSION, Topic};
+
+#[derive(Debug, Error)]
+pub enum TelemetryError {
+    #[error("{path}: {source}")]
+    Io {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: MCAP: {source}")]
+    Mcap {
+        path: String,
+        #[source]
+        source: mcap::McapError,
+    },
+    #[error("{path}: the writer failed earlier and refuses further writes")]
+    Failed { path: String },
+    #[error("{path}: {message}")]
+    Format { path: String, message: String },
+}
+
+/// Session metadata written into the file (so it is self-describing years later).
+#[derive(Debug, Clone, Default)]
+pub struct SessionInfo {
+    pub entries: BTreeMap<String, String>,
+}
+
+pub struct SessionWriter {
+    path: String,
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    channels: BTreeMap<Topic, u16>,
+    sequence: u32,
+    counts: BTreeMap<Topic, u64>,
+    last_flush_ns: u64,
+    failed: bool,
+}
+
+impl std::fmt::Debug for SessionWriter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SessionWriter")
+            .field("path", &self.path)
+            .field("counts", &self.counts)
+            .field("failed", &self.failed)
+            .finish()
+    }
+}
+
+/// Closed chunks survive a crash; one per second of log time bounds the loss to about 1 s.
+const FLUSH_EVERY_NS: u64 = 1_000_000_000;
+
+impl SessionWriter {
+    pub fn create(path: &Path, info: &SessionInfo) -> Result<Self, TelemetryError> {
+        let p = path.display().to_string();
+        let file = File::create(path).map_err(|source| TelemetryError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        let mcap_err = |source| TelemetryError::Mcap {
+            path: p.clone(),
+            source,
+        };
+        let mut w = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(1 << 20))
+            .profile("gustrig")
+            .create(BufWriter::new(file))
+            .map_err(mcap_err)?;
+        let mut channels = BTreeMap::new();
+        for t in Topic::ALL {
+            let sid = w
+                .add_schema(t.schema_name(), "jsonschema", t.schema().as_bytes())
+                .map_err(mcap_err)?;
+            let cid = w
+                .add_channel(sid, t.name(), "json", &BTreeMap::new())
+                .map_err(mcap_err)?;
+            channels.insert(t, cid);
+        }
+        let mut meta = info.entries.clone();
+        meta.insert(
+            "session_schema_version".into(),
+            SESSION_SCHEMA_VERSION.to_string(),
+        );
+        w.write_metadata(&mcap::records::Metadata {
+            name: "session".into(),
+            metadata: meta,
+        })
+        .map_err(mcap_err)?;
+        Ok(Self {
+            path: p,
+            writer: Some(w),
+            channels,
+            sequence: 0,
+            counts: BTreeMap::new(),
+            last_flush_ns: 0,
+            failed: false,
+        })
+    }
+
+    fn fail<E>(&mut self, e: E) -> TelemetryError
+    where
+        E: Into<mcap::McapError>,
+    {
+        self.failed = true;
+        TelemetryError::Mcap {
+            path: self.path.clone(),
+            source: e.into(),
+        }
+    }
+
+    fn writer(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>, TelemetryError> {
+        if self.failed {
+            return Err(TelemetryError::Failed {
+                path: self.path.clone(),
+            });
+        }
+        self.writer.as_mut().ok_or_else(|| TelemetryError::Failed {
+            path: self.path.clone(),
+        })
+    }
+
+    /// Writes one message; flushes (closes the chunk) once per second of log time.
+    pub fn write(
+        &mut self,
+        topic: Topic,
+        log_time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), TelemetryError> {
+        let channel_id = self.channels[&topic];
+        let sequence = self.sequence;
+        let res = self.writer()?.write_to_known_channel(
+            &mcap::records::MessageHeader {
+                channel_id,
+                sequence,
+                log_time: log_time_ns,
+                publish_time: log_time_ns,
+            },
+            data,
+        );
+        if let Err(e) = res {
+            return Err(self.fail(e));
+        }
+        self.sequence = self.sequence.wrapping_add(1);
+        *self.counts.entry(topic).or_default() += 1;
+        if log_time_ns >= self.last_flush_ns + FLUSH_EVERY_NS {
+            self.last_flush_ns = log_time_ns;
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    pub fn attach(
+        &mut self,
+        name: &str,
+        media_type: &str,
+        data: &[u8],
+    ) -> Result<(), TelemetryError> {
+        let res = self.writer()?.attach(&mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: name.into(),
+            media_type: media_type.into(),
+            data: std::borrow::Cow::Borrowed(data),
+        });
+        res.map_err(|e| self.fail(e))
+    }
+
+    pub fn flush(&mut self) -> Result<(), TelemetryError> {
+        let res = self.writer()?.flush();
+        res.map_err(|e| self.fail(e))
+    }
+
+    pub fn counts(&self) -> &BTreeMap<Topic, u64> {
+        &self.counts
+    }
+
+    /// Writes the summary and index. Must be called: dropping the writer would swallow the
+    /// final error.
+    pub fn finish(mut self) -> Result<BTreeMap<Topic, u64>, TelemetryError> {
+        let mut w = self.writer.take().ok_or_else(|| TelemetryError::Failed {
+            path: self.path.clone(),
+        })?;
+        if self.failed {
+            return Err(TelemetryError::Failed { path: self.path });
+        }
+        w.finish().map_err(|source| TelemetryError::Mcap {
+            path: self.path.clone(),
+            source,
+        })?;
+        let inner = w.into_inner();
+        inner.into_inner().map_err(|e| TelemetryError::Io {
+            path: self.path.clone(),
+            source: e.into_error(),
+        })?;
+        Ok(self.counts)
+    }
+}
