@@ -46,7 +46,10 @@ pub fn run(c: CanCommand) -> CmdResult {
     }
 }
 
-fn describe(frame: &RawFrame) -> Result<(String, Vec<(String, f64, String)>), String> {
+/// (signal name, physical value, unit) of every signal of a frame.
+type Signals = Vec<(String, f64, String)>;
+
+fn describe(frame: &RawFrame) -> Result<(String, Signals), String> {
     let f = Frame::decode(frame).map_err(|e| e.to_string())?;
     let mut signals = Vec::new();
     f.visit_signals(&mut |def, value| {

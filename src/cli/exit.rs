@@ -7,6 +7,8 @@ use std::fmt;
 pub enum Failure {
     BadInput(anyhow::Error),
     Runtime(anyhow::Error),
+    /// An interlock stopped the plan (or a pre-arm check refused it): exit 3.
+    Interlock(anyhow::Error),
 }
 
 impl Failure {
@@ -14,6 +16,7 @@ impl Failure {
         let (code, e) = match self {
             Failure::BadInput(e) => (2, e),
             Failure::Runtime(e) => (1, e),
+            Failure::Interlock(e) => (3, e),
         };
         eprintln!("error: {e}");
         for cause in e.chain().skip(1) {
@@ -26,7 +29,7 @@ impl Failure {
 impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Failure::BadInput(e) | Failure::Runtime(e) => write!(f, "{e}"),
+            Failure::BadInput(e) | Failure::Runtime(e) | Failure::Interlock(e) => write!(f, "{e}"),
         }
     }
 }

@@ -6,8 +6,10 @@ mod can_cmd;
 mod config_cmd;
 mod exit;
 mod gust_spec;
+mod mcap_cmd;
 mod model_cmd;
 mod rig_args;
+mod run;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -40,6 +42,13 @@ enum Command {
         #[command(subcommand)]
         command: can_cmd::CanCommand,
     },
+    /// Run a test plan against a backend (default: the in-process virtual rig), logging to MCAP.
+    Run(run::RunArgs),
+    /// Inspect session logs.
+    Mcap {
+        #[command(subcommand)]
+        command: mcap_cmd::McapCommand,
+    },
     /// Performance benchmarks.
     Bench {
         #[command(subcommand)]
@@ -63,6 +72,8 @@ fn main() {
         Command::Simulate(a) => simulate::run(a),
         Command::Bench { command } => bench::run(command),
         Command::Can { command } => can_cmd::run(command),
+        Command::Run(a) => run::run(a),
+        Command::Mcap { command } => mcap_cmd::run(command),
     };
     if let Err(f) = result {
         std::process::exit(f.report());

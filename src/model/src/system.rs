@@ -88,6 +88,8 @@ struct Scratch {
     kin: [Vec<f64>; 7],
     /// (t, alpha_G0, rate) of the last gust evaluation.
     gust_cache: (f64, f64, f64),
+    /// k[0] holds f(t, x) for the current state (set by `outputs`, cleared by any change).
+    k0_current: bool,
 }
 
 /// The nonlinear aeroelastic model of the wing.
@@ -132,6 +134,7 @@ impl Model {
             strip: vec![[0.0; 6]; core.na],
             kin: std::array::from_fn(|_| vec![0.0; core.na]),
             gust_cache: (f64::NAN, 0.0, 0.0),
+            k0_current: false,
         };
         let m = Self {
             params,
@@ -185,6 +188,7 @@ impl Model {
     pub fn gust_mut(&mut self) -> &mut GustInput {
         // The caller may change the signal (push samples): forget the cached evaluation.
         self.scratch.gust_cache.0 = f64::NAN;
+        self.scratch.k0_current = false;
         &mut self.gust
     }
 
@@ -193,6 +197,7 @@ impl Model {
     pub fn set_flow(&mut self, flow: Flow) -> Result<(), ModelError> {
         check_flow(&flow)?;
         self.flow = flow;
+        self.scratch.k0_current = false;
         self.check_aero_poles()
     }
 
@@ -204,6 +209,7 @@ impl Model {
         self.core.gust_tip = tip;
         self.gust = gust;
         self.scratch.gust_cache.0 = f64::NAN;
+        self.scratch.k0_current = false;
         Ok(())
     }
 
@@ -216,11 +222,13 @@ impl Model {
             )));
         }
         self.x.copy_from_slice(x);
+        self.scratch.k0_current = false;
         Ok(())
     }
 
     pub fn set_time(&mut self, time_s: f64) {
         self.time_s = time_s;
+        self.scratch.k0_current = false;
     }
 
     pub fn snapshot(&self) -> Snapshot {
@@ -273,7 +281,10 @@ impl Model {
             }
         };
         let [k0, k1, k2, k3] = &mut k;
-        eval(t, x, k0, scratch);
+        if !scratch.k0_current {
+            eval(t, x, k0, scratch);
+        }
+        scratch.k0_current = false;
         stage(&mut xt, x, k0, 0.5 * h);
         eval(t + 0.5 * h, &xt, k1, scratch);
         stage(&mut xt, x, k1, 0.5 * h);
@@ -379,6 +390,8 @@ impl Model {
         let mut k0 = std::mem::take(&mut self.scratch.k[0]);
         self.derivative(&mut k0);
         self.scratch.k[0] = k0;
+        // The next step's first stage is this same evaluation: let it reuse k0.
+        self.scratch.k0_current = true;
         let c = &self.core;
         let q = &self.x[..c.n];
         let qdd = &self.scratch.qddot;

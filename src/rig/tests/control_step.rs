@@ -156,7 +156,7 @@ impl Nodes {
                 _ => {}
             }
         }
-        if tick % 25 == 0 {
+        if tick.is_multiple_of(25) {
             for n in [NodeId::Daq, NodeId::Drive, NodeId::Tunnel] {
                 if n == NodeId::Drive && self.silent_drive {
                     continue;
@@ -174,7 +174,12 @@ impl Nodes {
     }
 }
 
-fn run(nodes: &mut Nodes, c: &mut Controller, ticks: u64, fault_at: Option<(u64, fn(&mut Nodes))>) -> Vec<(u64, SupervisorState, bool, f64)> {
+fn run(
+    nodes: &mut Nodes,
+    c: &mut Controller,
+    ticks: u64,
+    fault_at: Option<FaultAt>,
+) -> Vec<(u64, SupervisorState, bool, f64)> {
     let mut trace = Vec::new();
     let mut inbox: Vec<RawFrame> = Vec::with_capacity(64);
     for tick in 0..ticks {
@@ -183,7 +188,11 @@ fn run(nodes: &mut Nodes, c: &mut Controller, ticks: u64, fault_at: Option<(u64,
         {
             f(nodes);
         }
-        let op = if tick == 40 { OperatorCommand::Start } else { OperatorCommand::None };
+        let op = if tick == 40 {
+            OperatorCommand::Start
+        } else {
+            OperatorCommand::None
+        };
         let out = c.step(&TickInputs {
             frames: &inbox,
             bus_events: &[],
@@ -194,10 +203,18 @@ fn run(nodes: &mut Nodes, c: &mut Controller, ticks: u64, fault_at: Option<(u64,
         nodes.react(tick, &out.tx);
         inbox.clear();
         inbox.extend_from_slice(&nodes.out);
-        trace.push((tick, out.record.state, out.record.cmd_enable, out.record.cmd_speed_rev_per_s));
+        trace.push((
+            tick,
+            out.record.state,
+            out.record.cmd_enable,
+            out.record.cmd_speed_rev_per_s,
+        ));
     }
     trace
 }
+
+/// (tick, change to the scripted nodes) applied once.
+type FaultAt = (u64, fn(&mut Nodes));
 
 fn nodes() -> Nodes {
     Nodes {
@@ -228,7 +245,12 @@ fn tip_acceleration_over_limit_trips_and_stops_excitation_within_a_tick() {
     let plan = TestPlan::from_toml_str(PLAN, "t.toml").expect("plan");
     let mut c = Controller::new(&plan, limits());
     let mut n = nodes();
-    let trace = run(&mut n, &mut c, 40 + 256 * 3, Some((40 + 300, |n: &mut Nodes| n.tip_accel = 120.0)));
+    let trace = run(
+        &mut n,
+        &mut c,
+        40 + 256 * 3,
+        Some((40 + 300, |n: &mut Nodes| n.tip_accel = 120.0)),
+    );
     assert_eq!(c.trip(), Some(Trip::TipAccelLimit));
     let first_trip = trace
         .iter()
@@ -250,9 +272,17 @@ fn drive_silence_trips_on_heartbeat_or_ack() {
     let plan = TestPlan::from_toml_str(PLAN, "t.toml").expect("plan");
     let mut c = Controller::new(&plan, limits());
     let mut n = nodes();
-    run(&mut n, &mut c, 40 + 256 * 3, Some((40 + 400, |n: &mut Nodes| n.silent_drive = true)));
+    run(
+        &mut n,
+        &mut c,
+        40 + 256 * 3,
+        Some((40 + 400, |n: &mut Nodes| n.silent_drive = true)),
+    );
     assert!(
-        matches!(c.trip(), Some(Trip::HeartbeatLost { .. }) | Some(Trip::DriveAckTimeout)),
+        matches!(
+            c.trip(),
+            Some(Trip::HeartbeatLost { .. }) | Some(Trip::DriveAckTimeout)
+        ),
         "{:?}",
         c.trip()
     );
@@ -266,7 +296,11 @@ fn a_tick_allocates_nothing() {
     let mut inbox: Vec<RawFrame> = Vec::with_capacity(64);
     let mut total = 0;
     for tick in 0..10_000u64 {
-        let op = if tick == 40 { OperatorCommand::Start } else { OperatorCommand::None };
+        let op = if tick == 40 {
+            OperatorCommand::Start
+        } else {
+            OperatorCommand::None
+        };
         let before = ALLOCS.load(Ordering::SeqCst);
         COUNT_HERE.with(|c| c.set(true));
         let out = c.step(&TickInputs {

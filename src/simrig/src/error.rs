@@ -29,7 +29,9 @@ pub enum FaultError {
         field: &'static str,
         message: String,
     },
-    #[error("fault[{index}]: unknown field {field:?}; allowed: at_s, duration_s, kind, node, channel, magnitude")]
+    #[error(
+        "fault[{index}]: unknown field {field:?}; allowed: at_s, duration_s, kind, node, channel, magnitude"
+    )]
     UnknownField { index: usize, field: String },
 }
 

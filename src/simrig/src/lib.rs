@@ -24,6 +24,6 @@ mod tunnel;
 
 pub use drive::DriveParams;
 pub use error::{FaultError, SimError};
-pub use faults::{FaultEntry, FaultKind, FaultSchedule, FaultTarget};
+pub use faults::{FaultEntry, FaultKind, FaultSchedule, FaultTarget, RigNode};
 pub use realtime::{RealtimeReport, run_realtime, run_realtime_with};
-pub use rig::{NodeTiming, RigNode, SimOptions, TruthSnapshot, VirtualRig};
+pub use rig::{NodeTiming, SimOptions, TruthSnapshot, VirtualRig};

@@ -95,7 +95,9 @@ pub struct Controller {
     drive_fault: bool,
     drive_ack: u8,
     cmd: DriveCommand,
-    cmd_changed_tick: u64,
+    /// Tick at which each command counter value was issued: the ack deadline runs from the
+    /// oldest command the drive has not acknowledged yet.
+    cmd_sent_tick: [u64; 256],
     nodes: [NodeWatch; 3],
     consecutive_overruns: u32,
     overruns: u32,
@@ -136,7 +138,7 @@ impl Controller {
                 speed_setpoint_rev_per_s: 0.0,
                 command_counter: 0,
             },
-            cmd_changed_tick: 0,
+            cmd_sent_tick: [0; 256],
             nodes: [NodeWatch::default(); 3],
             consecutive_overruns: 0,
             overruns: 0,
@@ -327,8 +329,10 @@ impl Controller {
         if self.drive_fault && self.cmd.enable {
             self.trip_now(Trip::DriveFault);
         }
+        let oldest_unacked = self.drive_ack.wrapping_add(1);
         if self.cmd.command_counter != self.drive_ack
-            && self.tick - self.cmd_changed_tick > u64::from(self.limits.drive_ack_timeout_ticks)
+            && self.tick - self.cmd_sent_tick[usize::from(oldest_unacked)]
+                > u64::from(self.limits.drive_ack_timeout_ticks)
         {
             self.trip_now(Trip::DriveAckTimeout);
         }
@@ -496,12 +500,10 @@ impl Controller {
             || want.quick_stop != self.cmd.quick_stop
             || (want.speed_setpoint_rev_per_s - self.cmd.speed_setpoint_rev_per_s).abs() > 1e-9;
         if changed {
-            // The ack deadline runs from the first unacknowledged change.
-            if self.cmd.command_counter == self.drive_ack {
-                self.cmd_changed_tick = self.tick;
-            }
+            let counter = self.cmd.command_counter.wrapping_add(1);
+            self.cmd_sent_tick[usize::from(counter)] = self.tick;
             self.cmd = DriveCommand {
-                command_counter: self.cmd.command_counter.wrapping_add(1),
+                command_counter: counter,
                 ..want
             };
         }

@@ -1,0 +1,269 @@
+//! The virtual-clock runner: the in-process virtual rig on the deterministic virtual bus, the
+//! pure control step, the predictor and the logger, advanced tick by tick as fast as the
+//! machine allows. The virtual operator starts the plan, sets the tunnel speed each point asks
+//! for and acknowledges prompts.
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{Context, Result, anyhow, bail};
+use gustrig_config::{RigConfig, SupportSelect};
+use gustrig_frames::RawFrame;
+use gustrig_rig::can::CanBackend;
+use gustrig_rig::can::virtual_bus::{BusConfig, VirtualBus};
+use gustrig_rig::control::record::Phase;
+use gustrig_rig::control::{
+    ControlLimits, Controller, Event, OperatorCommand, SupervisorState, TICK_NS, TestPlan,
+    TickInputs,
+};
+use gustrig_rig::predictor::Predictor;
+use gustrig_simrig::{FaultSchedule, SimOptions, VirtualRig};
+use gustrig_telemetry::{LogItem, Logger, LoggerHandle, SessionInfo, SessionWriter, Topic};
+
+use super::results::Results;
+
+pub struct Outcome {
+    pub ticks: u64,
+    pub wall_s: f64,
+    pub trip: Option<String>,
+    pub table: String,
+}
+
+const DBC: &str = include_str!("../../../firmware-interfaces/gustrig.dbc");
+
+fn frame_json(time_ns: u64, f: &RawFrame) -> Vec<u8> {
+    let hex: String = f.data().iter().map(|b| format!("{b:02X}")).collect();
+    format!(
+        "{{\"time_ns\":{time_ns},\"id\":{},\"dlc\":{},\"data\":\"{hex}\"}}",
+        f.id(),
+        f.len()
+    )
+    .into_bytes()
+}
+
+fn log(h: &LoggerHandle, topic: Topic, t: u64, data: Vec<u8>) {
+    h.log_blocking(LogItem::Message {
+        topic,
+        log_time_ns: t,
+        data,
+    });
+}
+
+#[allow(clippy::too_many_arguments)]
+pub fn run(
+    cfg: &RigConfig,
+    plan: &TestPlan,
+    limits: ControlLimits,
+    faults: FaultSchedule,
+    seed: u64,
+    out: &Path,
+    rig_path: &Path,
+    plan_path: &Path,
+) -> Result<Outcome> {
+    let wall = Instant::now();
+    let first = plan
+        .segments
+        .iter()
+        .find(|s| s.airspeed_mps.is_some())
+        .ok_or_else(|| anyhow!("{}: the plan never sets an airspeed", plan.file))?;
+    let support = first
+        .support
+        .clone()
+        .map(SupportSelect::Named)
+        .unwrap_or(SupportSelect::Default);
+    let start_u = first.airspeed_mps.unwrap_or(0.0);
+
+    let bus = VirtualBus::new(BusConfig {
+        seed,
+        log: false,
+        ..BusConfig::default()
+    });
+    let opts = SimOptions {
+        airspeed_mps: start_u,
+        support: support.clone(),
+        ..SimOptions::default()
+    };
+    let mut rig = VirtualRig::with_options(cfg, faults, seed, &opts)?;
+    rig.attach(&bus);
+    let mut port = bus.attach_active("controller");
+
+    let mut info = SessionInfo::default();
+    for (k, v) in [
+        ("gustrig_version", env!("CARGO_PKG_VERSION").to_string()),
+        (
+            "git_hash",
+            option_env!("GUSTRIG_GIT_HASH")
+                .unwrap_or("unknown")
+                .to_string(),
+        ),
+        ("backend", "sim".to_string()),
+        ("clock", "virtual".to_string()),
+        ("seed", seed.to_string()),
+        ("plan", plan.header.name.clone()),
+        ("rig", cfg.rig.name.clone()),
+        (
+            "realtime",
+            "virtual clock: no real-time knobs requested".to_string(),
+        ),
+        ("tick_period_ns", TICK_NS.to_string()),
+        (
+            "airspeed_limit_mps",
+            format!("{:.3}", limits.airspeed_limit_mps),
+        ),
+    ] {
+        info.entries.insert(k.to_string(), v);
+    }
+    let writer = SessionWriter::create(out, &info)?;
+    let logger = Logger::spawn(writer, 8192)?;
+    let h = logger.handle();
+    for (name, media, data) in [
+        ("rig.toml", "application/toml", super::read_text(rig_path)),
+        ("plan.toml", "application/toml", super::read_text(plan_path)),
+        ("gustrig.dbc", "text/plain", DBC.as_bytes().to_vec()),
+    ] {
+        h.log_blocking(LogItem::Attachment {
+            name: name.into(),
+            media_type: media.into(),
+            data,
+        });
+    }
+
+    let mut controller = Controller::new(plan, limits);
+    let pred_params = cfg.model_params(&support)?;
+    let mut predictor = Predictor::new(
+        pred_params,
+        cfg.gust_calibration(),
+        cfg.gust_generator.frequency_ratio,
+        first.theta0_deg.to_radians(),
+    )?;
+    let mut results = Results::default();
+    let mut frames: Vec<RawFrame> = Vec::with_capacity(256);
+    let mut events = Vec::with_capacity(16);
+    let mut tunnel_setpoint = start_u;
+    let mut prompt_since: Option<u64> = None;
+    let mut last_prearm = None;
+    // Nominal plan time plus generous room for airspeed waits and start-up.
+    let max_ticks = ((plan.nominal_duration_s() + 120.0) * 256.0) as u64
+        + plan.segments.len() as u64 * limits_timeout(&controller);
+    let mut trip = None;
+    let mut tick = 0u64;
+    loop {
+        let now = tick * TICK_NS;
+        bus.advance_to(now);
+        rig.advance_to(now)?;
+        bus.advance_to(now);
+        frames.clear();
+        while let Some(f) = port.try_recv()? {
+            log(
+                &h,
+                Topic::CanRx,
+                f.timestamp_ns,
+                frame_json(f.timestamp_ns, &f.frame),
+            );
+            frames.push(f.frame);
+        }
+        events.clear();
+        while let Some(e) = port.poll_events() {
+            events.push(e);
+        }
+        let operator = match controller.state() {
+            SupervisorState::Safe if tick >= 128 && tick.is_multiple_of(64) => {
+                OperatorCommand::Start
+            }
+            SupervisorState::Holding => {
+                let since = *prompt_since.get_or_insert(tick);
+                if tick - since >= 256 {
+                    prompt_since = None;
+                    OperatorCommand::Resume
+                } else {
+                    OperatorCommand::None
+                }
+            }
+            _ => OperatorCommand::None,
+        };
+        let outputs = controller.step(&TickInputs {
+            frames: &frames,
+            bus_events: &events,
+            operator,
+            overrun: false,
+            logger_failed: h.failed(),
+        });
+        for f in outputs.tx.iter().flatten() {
+            port.send(f).context("controller send")?;
+            log(&h, Topic::CanTx, now, frame_json(now, f));
+        }
+        let rec = outputs.record;
+        if rec.phase == Phase::WaitAirspeed
+            && (rec.target_airspeed_mps - tunnel_setpoint).abs() > 1e-9
+        {
+            tunnel_setpoint = rec.target_airspeed_mps;
+            rig.set_tunnel_setpoint_mps(tunnel_setpoint);
+        }
+        let pred = predictor.on_tick(&rec)?;
+        log(&h, Topic::Tick, now, serde_json::to_vec(&rec)?);
+        log(&h, Topic::Prediction, now, serde_json::to_vec(&pred)?);
+        results.on_tick(&rec, Some(&pred));
+        if let Some(ev) = outputs.event {
+            let text = match ev {
+                Event::Tripped { trip: t } => t.describe(),
+                Event::PreArmRefused { reason } => format!("{reason:?}"),
+                Event::SegmentStarted { segment }
+                | Event::RecordStarted { segment }
+                | Event::SegmentFinished { segment }
+                | Event::PromptWaiting { segment } => controller
+                    .segments()
+                    .get(segment as usize)
+                    .map(|s| s.label.clone())
+                    .unwrap_or_default(),
+                _ => String::new(),
+            };
+            if let Event::PreArmRefused { reason } = ev {
+                last_prearm = Some(reason);
+            }
+            let mut v = serde_json::to_value(ev)?;
+            if let Some(o) = v.as_object_mut() {
+                o.insert("tick".into(), serde_json::json!(tick));
+                o.insert("text".into(), serde_json::json!(text));
+            }
+            log(&h, Topic::Event, now, serde_json::to_vec(&v)?);
+            if let Event::SegmentFinished { segment } = ev {
+                let label = controller
+                    .segments()
+                    .get(segment as usize)
+                    .map(|s| s.label.clone())
+                    .unwrap_or_default();
+                if let Some(r) = results.finish_segment(segment, &label) {
+                    log(&h, Topic::PointResult, now, serde_json::to_vec(r)?);
+                }
+            }
+        }
+        match controller.state() {
+            SupervisorState::Complete => break,
+            SupervisorState::Latched => {
+                trip = controller.trip().map(|t| t.describe());
+                break;
+            }
+            _ => {}
+        }
+        tick += 1;
+        if tick > max_ticks {
+            bail!(
+                "the plan did not complete within {max_ticks} ticks (state {:?}, last pre-arm refusal {:?})",
+                controller.state(),
+                last_prearm
+            );
+        }
+    }
+    drop(h);
+    logger.finish().context("finishing the session log")?;
+    Ok(Outcome {
+        ticks: tick + 1,
+        wall_s: wall.elapsed().as_secs_f64(),
+        trip,
+        table: results.table(),
+    })
+}
+
+fn limits_timeout(_c: &Controller) -> u64 {
+    30 * 256
+}

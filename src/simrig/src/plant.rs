@@ -1,0 +1,131 @@
+//! The truth plant: the aeroelastic model with the `[truth]` parameters,
+//! fed the gust the simulated cylinder actually makes and the airspeed the
+//! tunnel actually blows.
+
+use gustrig_model::{
+    Flow, GustCalibration, GustInput, GustSignal, Model, SampledGust, SensorOutputs,
+    SpanDistribution,
+};
+
+use crate::error::SimError;
+
+/// What the sensors look at after one plant step.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Truth {
+    pub outputs: SensorOutputs,
+    /// Gust angle at the reference (probe) plane, rad.
+    pub gust_angle_rad: f64,
+}
+
+#[derive(Debug)]
+pub(crate) struct Plant {
+    model: Model,
+    calibration: GustCalibration,
+    theta0_rad: f64,
+    /// Index of the first torsion coordinate in q, the mode flutter-onset
+    /// destabilises.
+    torsion_index: Option<usize>,
+    scratch: Vec<f64>,
+    pub truth: Truth,
+}
+
+impl Plant {
+    pub fn new(
+        params: gustrig_model::ModelParams,
+        calibration: GustCalibration,
+        airspeed_mps: f64,
+        theta0_rad: f64,
+        convection_delay_s: f64,
+        initial_gust_rad: f64,
+    ) -> Result<Self, SimError> {
+        let dt = params.dt_s;
+        let torsion_modes = params.basis.torsion_modes;
+        // The buffer must reach back past the convection delay, plus the
+        // RK4 stages of one step.
+        let capacity = (convection_delay_s / dt).ceil() as usize + 16;
+        let mut sampled = SampledGust::with_capacity(capacity);
+        sampled.push(0.0, initial_gust_rad)?;
+        let gust = GustInput {
+            signal: GustSignal::Sampled(sampled),
+            distribution: SpanDistribution::Uniform,
+            convection_delay_s,
+        };
+        let flow = Flow {
+            airspeed_mps,
+            theta0_rad,
+        };
+        let mut model = Model::new(params, flow, gust)?;
+        let n = model.n_modes();
+        let torsion_index = (torsion_modes > 0).then(|| n - torsion_modes);
+        let outputs = model.outputs();
+        Ok(Self {
+            scratch: vec![0.0; model.state_len()],
+            model,
+            calibration,
+            theta0_rad,
+            torsion_index,
+            truth: Truth {
+                outputs,
+                gust_angle_rad: initial_gust_rad,
+            },
+        })
+    }
+
+    pub fn dt_s(&self) -> f64 {
+        self.model.dt_s()
+    }
+
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// α_G = a1 sin θ + a2 sin 2θ, amplitudes from the calibration at the
+    /// current tunnel speed and gust frequency.
+    pub fn gust_angle(
+        &self,
+        airspeed_mps: f64,
+        gust_frequency_hz: f64,
+        gust_phase_rad: f64,
+    ) -> f64 {
+        let (a1, a2) = self
+            .calibration
+            .amplitudes_rad(airspeed_mps, gust_frequency_hz);
+        a1 * gust_phase_rad.sin() + a2 * (2.0 * gust_phase_rad).sin()
+    }
+
+    /// One step of dt. `gust_end_rad` is the gust at the end of the step;
+    /// the model interpolates linearly across it. `negative_damping` (1/s)
+    /// feeds back the torsion modal velocity (flutter-onset).
+    pub fn step(
+        &mut self,
+        airspeed_mps: f64,
+        gust_end_rad: f64,
+        negative_damping: f64,
+    ) -> Result<(), SimError> {
+        let t_end = self.model.time_s() + self.model.dt_s();
+        if let GustSignal::Sampled(s) = &mut self.model.gust_mut().signal {
+            s.push(t_end, gust_end_rad)?;
+        }
+        self.model.set_flow(Flow {
+            airspeed_mps,
+            theta0_rad: self.theta0_rad,
+        })?;
+        self.model.step()?;
+        if negative_damping > 0.0
+            && let Some(i) = self.torsion_index
+        {
+            // The model's damping matrix is private: add the destabilising
+            // term as an impulse on the modal velocity after the step,
+            // d(q_dot)/dt += c q_dot, first-order accurate in dt.
+            let n = self.model.n_modes();
+            self.scratch.copy_from_slice(self.model.state());
+            self.scratch[n + i] *= 1.0 + negative_damping * self.model.dt_s();
+            self.model.set_state(&self.scratch)?;
+        }
+        self.truth = Truth {
+            outputs: self.model.outputs(),
+            gust_angle_rad: gust_end_rad,
+        };
+        Ok(())
+    }
+}
