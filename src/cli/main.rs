@@ -10,6 +10,7 @@ mod mcap_cmd;
 mod model_cmd;
 mod rig_args;
 mod run;
+mod sim_rig;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -44,6 +45,8 @@ enum Command {
     },
     /// Run a test plan against a backend (default: the in-process virtual rig), logging to MCAP.
     Run(run::RunArgs),
+    /// The virtual rig as its own real-time process on the iceoryx2 bus.
+    SimRig(sim_rig::SimRigArgs),
     /// Inspect session logs.
     Mcap {
         #[command(subcommand)]
@@ -64,6 +67,7 @@ fn main() {
             e.exit();
         }
     };
+    gustrig_rig::can::ipc_bus::quiet_ipc_logs();
     let result = match cli.command {
         Command::Config { command } => config_cmd::run(command),
         Command::Modes(a) => model_cmd::modes(a),
@@ -74,6 +78,7 @@ fn main() {
         Command::Can { command } => can_cmd::run(command),
         Command::Run(a) => run::run(a),
         Command::Mcap { command } => mcap_cmd::run(command),
+        Command::SimRig(a) => sim_rig::run(a),
     };
     if let Err(f) = result {
         std::process::exit(f.report());

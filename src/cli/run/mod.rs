@@ -31,6 +31,9 @@ pub struct RunArgs {
     pub backend: String,
     #[arg(long, value_enum, default_value = "virtual")]
     pub clock: ClockArg,
+    /// Virtual bus name for --backend sim-ipc.
+    #[arg(long, default_value = "gustrig")]
+    pub bus: String,
     /// Fault schedule for the virtual rig (TOML).
     #[arg(long, value_name = "FILE")]
     pub faults: Option<PathBuf>,
@@ -58,6 +61,15 @@ pub fn run(a: RunArgs) -> CmdResult {
                     ))
                 })?;
         }
+    }
+    if a.backend == "sim-ipc" {
+        // Fail early and clearly when nobody is on the bus.
+        gustrig_rig::can::ipc_bus::RigPresence::check(&a.bus).map_err(|e| {
+            runtime(anyhow!(
+                "{e} (start `gustrig sim-rig --bus {}` in another terminal)",
+                a.bus
+            ))
+        })?;
     }
     if a.clock != ClockArg::Virtual || a.backend != "sim" {
         return Err(runtime(anyhow!(

@@ -384,3 +384,9 @@ impl RigPresence {
         }
     }
 }
+
+/// iceoryx2 logs warnings (e.g. "no config file was loaded") to stderr by default; an operator
+/// tool should print only what needs attention. `IOX2_LOG_LEVEL` still overrides this.
+pub fn quiet_ipc_logs() {
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
+}
