@@ -70,7 +70,7 @@ fn controller_and_rig_processes_exchange_frames() {
         .encode()
         .expect("sync");
         port.send(&sync).expect("send sync");
-        if counter % 12 == 0 {
+        if counter.is_multiple_of(12) {
             let hb = Heartbeat {
                 node: NodeId::Controller,
                 state: NmtState::Operational,

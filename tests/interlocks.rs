@@ -1,0 +1,98 @@
+//! End-to-end interlocks: the quickstart plan on the virtual rig with one injected fault each;
+//! every fault trips its interlock (exit 3, reason printed) and the plan never completes.
+//! The negative case (no fault) is `run_quickstart.rs`.
+
+use std::process::Command;
+
+fn run_with_fault(tag: &str, fault: &str) -> (Option<i32>, String) {
+    let dir = std::env::temp_dir().join(format!("gustrig-il-{}-{tag}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let faults = dir.join("faults.toml");
+    std::fs::write(&faults, fault).expect("write faults");
+    let out = Command::new(env!("CARGO_BIN_EXE_gustrig"))
+        .args([
+            "run",
+            "--plan",
+            "rig-config/plans/quickstart.toml",
+            "--faults",
+            faults.to_str().expect("utf8"),
+            "--out",
+            dir.join("s.mcap").to_str().expect("utf8"),
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run gustrig");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn every_fault_trips_its_interlock() {
+    // (name, fault schedule, any of these reasons). Faults start at 12 s: mid harmonic dwell.
+    let cases: &[(&str, &str, &[&str])] = &[
+        (
+            "daq-silent",
+            "[[fault]]\nat_s = 12.0\nkind = \"node-silent\"\nnode = \"daq\"\n",
+            &["stale", "heartbeat of node 0x10"],
+        ),
+        (
+            "drive-silent",
+            "[[fault]]\nat_s = 12.0\nkind = \"node-silent\"\nnode = \"drive\"\n",
+            &["heartbeat of node 0x20", "acknowledge"],
+        ),
+        (
+            "tunnel-reboot",
+            "[[fault]]\nat_s = 12.0\nduration_s = 0.05\nkind = \"node-reboot\"\nnode = \"tunnel\"\n",
+            &["rebooted", "heartbeat of node 0x30"],
+        ),
+        (
+            "tip-saturate",
+            "[[fault]]\nat_s = 12.0\nkind = \"sensor-saturate\"\nchannel = \"tip_flap_accel\"\n",
+            &["tip acceleration"],
+        ),
+        (
+            "root-saturate",
+            "[[fault]]\nat_s = 12.0\nkind = \"sensor-saturate\"\nchannel = \"root_displacement\"\n",
+            &["root displacement"],
+        ),
+        (
+            "drive-ignore",
+            "[[fault]]\nat_s = 12.0\nkind = \"drive-ignore\"\n",
+            &["acknowledge"],
+        ),
+        (
+            "drive-overspeed",
+            "[[fault]]\nat_s = 12.0\nkind = \"drive-overspeed\"\n",
+            &["RSC speed", "drive reports a fault"],
+        ),
+        (
+            "bus-off",
+            "[[fault]]\nat_s = 12.0\nkind = \"bus-off\"\nnode = \"daq\"\n",
+            &["stale", "heartbeat of node 0x10"],
+        ),
+        (
+            "tunnel-surge",
+            "[[fault]]\nat_s = 12.0\nkind = \"tunnel-surge\"\nmagnitude = 20.0\n",
+            &["flutter speed"],
+        ),
+    ];
+    let mut failures = Vec::new();
+    for (name, fault, reasons) in cases {
+        let (code, err) = run_with_fault(name, fault);
+        let ok = code == Some(3) && reasons.iter().any(|r| err.contains(r));
+        if !ok {
+            failures.push(format!("{name}: exit {code:?}: {err}"));
+        }
+        assert!(!err.contains("panicked"), "{name}: {err}");
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn unknown_fault_kind_is_bad_input() {
+    let (code, err) = run_with_fault("unknown", "[[fault]]\nat_s = 1.0\nkind = \"gremlins\"\n");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("gremlins"), "{err}");
+}
