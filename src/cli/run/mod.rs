@@ -1,9 +1,6 @@
 //! `gustrig run`: execute a test plan against a backend, logging everything to MCAP, with the
 //! predictor beside the loop and a per-point summary at the end.
 
-mod results;
-mod virtual_runner;
-
 use std::path::PathBuf;
 
 use anyhow::{Context, anyhow};
@@ -84,7 +81,15 @@ pub fn run(a: RunArgs) -> CmdResult {
         None => gustrig_simrig::FaultSchedule::none(),
     };
     let limits = limits_for(&cfg, &plan, a.no_flutter_check)?;
-    let outcome = virtual_runner::run(&cfg, &plan, limits, faults, a.seed, &a.out, &a.rig, &a.plan)
+    let spec = gustrig_session::RunSpec {
+        limits,
+        faults,
+        seed: a.seed,
+        out: &a.out,
+        rig_text: read_text(&a.rig),
+        plan_text: read_text(&a.plan),
+    };
+    let outcome = gustrig_session::run_virtual(&cfg, &plan, spec, None)
         .context("virtual run")
         .map_err(runtime)?;
     println!("{}", outcome.table);

@@ -513,8 +513,10 @@ impl Controller {
     pub fn step(&mut self, inputs: &TickInputs<'_>) -> TickOutputs {
         self.pending_event = None;
         let decode_errors = self.ingest(inputs.frames);
+        // Armed lasts one whole tick (visible in the record) before the plan starts.
+        let was_armed = self.state == SupervisorState::Armed;
         self.operator(inputs.operator);
-        if self.state == SupervisorState::Armed {
+        if was_armed && self.state == SupervisorState::Armed {
             self.state = SupervisorState::Running;
             if self.phase == Phase::Idle || self.segment >= self.segments.len() {
                 self.segment = self.segment.min(self.segments.len());

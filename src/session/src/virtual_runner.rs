@@ -6,7 +6,6 @@
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::{Context, Result, anyhow, bail};
 use gustrig_config::{RigConfig, SupportSelect};
 use gustrig_frames::RawFrame;
 use gustrig_rig::can::CanBackend;
@@ -14,20 +13,39 @@ use gustrig_rig::can::virtual_bus::{BusConfig, VirtualBus};
 use gustrig_rig::control::record::Phase;
 use gustrig_rig::control::{
     ControlLimits, Controller, Event, OperatorCommand, SupervisorState, TICK_NS, TestPlan,
-    TickInputs,
+    TickInputs, TickRecord,
 };
 use gustrig_rig::predictor::Predictor;
 use gustrig_simrig::{FaultSchedule, SimOptions, VirtualRig};
 use gustrig_telemetry::{LogItem, Logger, LoggerHandle, SessionInfo, SessionWriter, Topic};
 
-use super::results::Results;
+use crate::error::SessionError;
+use crate::results::Results;
 
+#[derive(Debug)]
 pub struct Outcome {
     pub ticks: u64,
     pub wall_s: f64,
     pub trip: Option<String>,
     pub table: String,
+    pub results: Results,
+    pub final_state: SupervisorState,
 }
+
+/// Everything a virtual run needs besides the plan and rig.
+#[derive(Debug)]
+pub struct RunSpec<'a> {
+    pub limits: ControlLimits,
+    pub faults: FaultSchedule,
+    pub seed: u64,
+    pub out: &'a Path,
+    /// Raw text of the rig and plan files, attached to the session.
+    pub rig_text: Vec<u8>,
+    pub plan_text: Vec<u8>,
+}
+
+/// Sees every tick (record and event) as the loop produces it: the simulation tests' checkers.
+pub type TickObserver<'a> = &'a mut dyn FnMut(&TickRecord, Option<&Event>);
 
 const DBC: &str = include_str!("../../../firmware-interfaces/gustrig.dbc");
 
@@ -49,23 +67,30 @@ fn log(h: &LoggerHandle, topic: Topic, t: u64, data: Vec<u8>) {
     });
 }
 
-#[allow(clippy::too_many_arguments)]
-pub fn run(
+/// Runs the plan on the in-process virtual rig, on the virtual clock, as fast as possible.
+pub fn run_virtual(
     cfg: &RigConfig,
     plan: &TestPlan,
-    limits: ControlLimits,
-    faults: FaultSchedule,
-    seed: u64,
-    out: &Path,
-    rig_path: &Path,
-    plan_path: &Path,
-) -> Result<Outcome> {
+    spec: RunSpec<'_>,
+    observer: Option<TickObserver<'_>>,
+) -> Result<Outcome, SessionError> {
+    let RunSpec {
+        limits,
+        faults,
+        seed,
+        out,
+        rig_text,
+        plan_text,
+    } = spec;
+    let mut observer = observer;
     let wall = Instant::now();
     let first = plan
         .segments
         .iter()
         .find(|s| s.airspeed_mps.is_some())
-        .ok_or_else(|| anyhow!("{}: the plan never sets an airspeed", plan.file))?;
+        .ok_or_else(|| SessionError::NoAirspeed {
+            file: plan.file.clone(),
+        })?;
     let support = first
         .support
         .clone()
@@ -117,8 +142,8 @@ pub fn run(
     let logger = Logger::spawn(writer, 8192)?;
     let h = logger.handle();
     for (name, media, data) in [
-        ("rig.toml", "application/toml", super::read_text(rig_path)),
-        ("plan.toml", "application/toml", super::read_text(plan_path)),
+        ("rig.toml", "application/toml", rig_text),
+        ("plan.toml", "application/toml", plan_text),
         ("gustrig.dbc", "text/plain", DBC.as_bytes().to_vec()),
     ] {
         h.log_blocking(LogItem::Attachment {
@@ -189,7 +214,7 @@ pub fn run(
             logger_failed: h.failed(),
         });
         for f in outputs.tx.iter().flatten() {
-            port.send(f).context("controller send")?;
+            port.send(f)?;
             log(&h, Topic::CanTx, now, frame_json(now, f));
         }
         let rec = outputs.record;
@@ -203,6 +228,9 @@ pub fn run(
         log(&h, Topic::Tick, now, serde_json::to_vec(&rec)?);
         log(&h, Topic::Prediction, now, serde_json::to_vec(&pred)?);
         results.on_tick(&rec, Some(&pred));
+        if let Some(obs) = observer.as_mut() {
+            obs(&rec, outputs.event.as_ref());
+        }
         if let Some(ev) = outputs.event {
             let text = match ev {
                 Event::Tripped { trip: t } => t.describe(),
@@ -247,20 +275,22 @@ pub fn run(
         }
         tick += 1;
         if tick > max_ticks {
-            bail!(
-                "the plan did not complete within {max_ticks} ticks (state {:?}, last pre-arm refusal {:?})",
-                controller.state(),
-                last_prearm
-            );
+            return Err(SessionError::Incomplete {
+                max_ticks,
+                state: format!("{:?}", controller.state()),
+                prearm: format!("{last_prearm:?}"),
+            });
         }
     }
     drop(h);
-    logger.finish().context("finishing the session log")?;
+    logger.finish()?;
     Ok(Outcome {
         ticks: tick + 1,
         wall_s: wall.elapsed().as_secs_f64(),
         trip,
         table: results.table(),
+        results,
+        final_state: controller.state(),
     })
 }
 

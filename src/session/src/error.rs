@@ -1,0 +1,29 @@
+//! Typed errors of a session run.
+
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum SessionError {
+    #[error("{file}: the plan never sets an airspeed")]
+    NoAirspeed { file: String },
+    #[error("virtual rig: {0}")]
+    Sim(#[from] gustrig_simrig::SimError),
+    #[error("model: {0}")]
+    Model(#[from] gustrig_model::ModelError),
+    #[error("session log: {0}")]
+    Telemetry(#[from] gustrig_telemetry::TelemetryError),
+    #[error("CAN: {0}")]
+    Can(#[from] gustrig_rig::CanError),
+    #[error("rig config: {0}")]
+    Config(#[from] gustrig_config::ConfigError),
+    #[error("encoding a log record: {0}")]
+    Json(#[from] serde_json::Error),
+    #[error(
+        "the plan did not complete within {max_ticks} ticks (state {state}, last pre-arm refusal {prearm})"
+    )]
+    Incomplete {
+        max_ticks: u64,
+        state: String,
+        prearm: String,
+    },
+}
