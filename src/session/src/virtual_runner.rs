@@ -59,12 +59,17 @@ fn frame_json(time_ns: u64, f: &RawFrame) -> Vec<u8> {
     .into_bytes()
 }
 
-fn log(h: &LoggerHandle, topic: Topic, t: u64, data: Vec<u8>) {
-    h.log_blocking(LogItem::Message {
-        topic,
-        log_time_ns: t,
-        data,
-    });
+/// Messages of the current tick, sent to the logger as one batch.
+type Batch = Vec<(Topic, u64, Vec<u8>)>;
+
+fn log(b: &mut Batch, topic: Topic, t: u64, data: Vec<u8>) {
+    b.push((topic, t, data));
+}
+
+fn flush_batch(h: &LoggerHandle, b: &mut Batch) {
+    if !b.is_empty() {
+        h.log_blocking(LogItem::Batch(std::mem::take(b)));
+    }
 }
 
 /// Runs the plan on the in-process virtual rig, on the virtual clock, as fast as possible.
@@ -172,6 +177,7 @@ pub fn run_virtual(
         + plan.segments.len() as u64 * limits_timeout(&controller);
     let mut trip = None;
     let mut tick = 0u64;
+    let mut batch: Batch = Vec::with_capacity(64);
     loop {
         let now = tick * TICK_NS;
         bus.advance_to(now);
@@ -180,7 +186,7 @@ pub fn run_virtual(
         frames.clear();
         while let Some(f) = port.try_recv()? {
             log(
-                &h,
+                &mut batch,
                 Topic::CanRx,
                 f.timestamp_ns,
                 frame_json(f.timestamp_ns, &f.frame),
@@ -215,7 +221,7 @@ pub fn run_virtual(
         });
         for f in outputs.tx.iter().flatten() {
             port.send(f)?;
-            log(&h, Topic::CanTx, now, frame_json(now, f));
+            log(&mut batch, Topic::CanTx, now, frame_json(now, f));
         }
         let rec = outputs.record;
         if rec.phase == Phase::WaitAirspeed
@@ -225,8 +231,8 @@ pub fn run_virtual(
             rig.set_tunnel_setpoint_mps(tunnel_setpoint);
         }
         let pred = predictor.on_tick(&rec)?;
-        log(&h, Topic::Tick, now, serde_json::to_vec(&rec)?);
-        log(&h, Topic::Prediction, now, serde_json::to_vec(&pred)?);
+        log(&mut batch, Topic::Tick, now, serde_json::to_vec(&rec)?);
+        log(&mut batch, Topic::Prediction, now, serde_json::to_vec(&pred)?);
         results.on_tick(&rec, Some(&pred));
         if let Some(obs) = observer.as_mut() {
             obs(&rec, outputs.event.as_ref());
@@ -253,7 +259,7 @@ pub fn run_virtual(
                 o.insert("tick".into(), serde_json::json!(tick));
                 o.insert("text".into(), serde_json::json!(text));
             }
-            log(&h, Topic::Event, now, serde_json::to_vec(&v)?);
+            log(&mut batch, Topic::Event, now, serde_json::to_vec(&v)?);
             if let Event::SegmentFinished { segment } = ev {
                 let label = controller
                     .segments()
@@ -261,9 +267,13 @@ pub fn run_virtual(
                     .map(|s| s.label.clone())
                     .unwrap_or_default();
                 if let Some(r) = results.finish_segment(segment, &label) {
-                    log(&h, Topic::PointResult, now, serde_json::to_vec(r)?);
+                    log(&mut batch, Topic::PointResult, now, serde_json::to_vec(r)?);
                 }
             }
+        }
+        // A batch every 8 ticks (31 ms of rig time) keeps queue traffic low.
+        if tick.is_multiple_of(8) {
+            flush_batch(&h, &mut batch);
         }
         match controller.state() {
             SupervisorState::Complete => break,
@@ -282,6 +292,7 @@ pub fn run_virtual(
             });
         }
     }
+    flush_batch(&h, &mut batch);
     drop(h);
     logger.finish()?;
     Ok(Outcome {

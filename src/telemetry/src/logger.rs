@@ -22,6 +22,9 @@ pub enum LogItem {
         media_type: String,
         data: Vec<u8>,
     },
+    /// Several messages in one queue slot: a tick's frames, record and prediction travel
+    /// together, which cuts the queue's synchronisation cost per message.
+    Batch(Vec<(Topic, u64, Vec<u8>)>),
 }
 
 #[derive(Debug, Clone)]
@@ -128,6 +131,9 @@ fn run(
                 media_type,
                 data,
             } => w.attach(&name, &media_type, &data),
+            LogItem::Batch(items) => items
+                .into_iter()
+                .try_for_each(|(topic, t, data)| w.write(topic, t, &data)),
         };
         if let Err(e) = r {
             failed.store(true, Ordering::Relaxed);
