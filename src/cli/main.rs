@@ -8,6 +8,9 @@ mod exit;
 mod gust_spec;
 mod mcap_cmd;
 mod model_cmd;
+mod recover;
+mod replay;
+mod report;
 mod rig_args;
 mod run;
 mod sim_rig;
@@ -52,6 +55,12 @@ enum Command {
         #[command(subcommand)]
         command: mcap_cmd::McapCommand,
     },
+    /// Theory-vs-test figures and tables of a session (PNG, SVG, CSV, index.html).
+    Report(report::ReportArgs),
+    /// Re-run a logged session through the control step and predictor (bit-exact with --verify).
+    Replay(replay::ReplayArgs),
+    /// Salvage a session whose writer died into a finished MCAP.
+    Recover(recover::RecoverArgs),
     /// Performance benchmarks.
     Bench {
         #[command(subcommand)]
@@ -79,6 +88,9 @@ fn main() {
         Command::Run(a) => run::run(a),
         Command::Mcap { command } => mcap_cmd::run(command),
         Command::SimRig(a) => sim_rig::run(a),
+        Command::Report(a) => report::run(a),
+        Command::Recover(a) => recover::run(a),
+        Command::Replay(a) => replay::run(a),
     };
     if let Err(f) = result {
         std::process::exit(f.report());

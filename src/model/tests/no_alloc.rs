@@ -10,12 +10,22 @@ use gustrig_model::{Flow, GustInput, GustSignal, Model, ModelParams, SampledGust
 struct Counting;
 
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    // Count only the measured thread: the test harness allocates on its own threads.
+    static COUNT_HERE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn counting() -> bool {
+    COUNT_HERE.with(|c| c.get())
+}
 
 // SAFETY: forwards to the system allocator; only counts.
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        if counting() {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(l) }
     }
@@ -24,7 +34,9 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        if counting() {
+            ALLOCS.fetch_add(1, Ordering::Relaxed);
+        }
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(p, l, n) }
     }
@@ -49,6 +61,7 @@ fn step_outputs_and_gust_feeding_do_not_allocate() {
         m.step().expect("step");
     }
     let before = ALLOCS.load(Ordering::SeqCst);
+    COUNT_HERE.with(|c| c.set(true));
     let mut acc = 0.0;
     for i in 0..20_000u32 {
         if i % 8 == 0 {
@@ -60,6 +73,7 @@ fn step_outputs_and_gust_feeding_do_not_allocate() {
         }
         m.step().expect("step");
     }
+    COUNT_HERE.with(|c| c.set(false));
     let after = ALLOCS.load(Ordering::SeqCst);
     assert!(acc.is_finite());
     assert_eq!(after - before, 0, "allocations during 20 000 steps");

@@ -8,4 +8,4 @@ pub mod virtual_runner;
 
 pub use error::SessionError;
 pub use results::{PointResult, Results};
-pub use virtual_runner::{Outcome, RunSpec, TickObserver, run_virtual};
+pub use virtual_runner::{Outcome, RunSpec, TickObserver, predictor_for, run_virtual};

@@ -72,6 +72,29 @@ fn flush_batch(h: &LoggerHandle, b: &mut Batch) {
     }
 }
 
+/// The predictor as every run and replay builds it: the predictor's model parameters for the
+/// plan's first support and root pitch, the generator calibration and frequency ratio.
+pub fn predictor_for(cfg: &RigConfig, plan: &TestPlan) -> Result<Predictor, SessionError> {
+    let first = plan
+        .segments
+        .iter()
+        .find(|s| s.airspeed_mps.is_some())
+        .ok_or_else(|| SessionError::NoAirspeed {
+            file: plan.file.clone(),
+        })?;
+    let support = first
+        .support
+        .clone()
+        .map(SupportSelect::Named)
+        .unwrap_or(SupportSelect::Default);
+    Ok(Predictor::new(
+        cfg.model_params(&support)?,
+        cfg.gust_calibration(),
+        cfg.gust_generator.frequency_ratio,
+        first.theta0_deg.to_radians(),
+    )?)
+}
+
 /// Runs the plan on the in-process virtual rig, on the virtual clock, as fast as possible.
 pub fn run_virtual(
     cfg: &RigConfig,
@@ -140,6 +163,8 @@ pub fn run_virtual(
             "airspeed_limit_mps",
             format!("{:.3}", limits.airspeed_limit_mps),
         ),
+        // Replay rebuilds the controller from exactly these.
+        ("control_limits", serde_json::to_string(&limits)?),
     ] {
         info.entries.insert(k.to_string(), v);
     }
@@ -159,13 +184,7 @@ pub fn run_virtual(
     }
 
     let mut controller = Controller::new(plan, limits);
-    let pred_params = cfg.model_params(&support)?;
-    let mut predictor = Predictor::new(
-        pred_params,
-        cfg.gust_calibration(),
-        cfg.gust_generator.frequency_ratio,
-        first.theta0_deg.to_radians(),
-    )?;
+    let mut predictor = predictor_for(cfg, plan)?;
     let mut results = Results::default();
     let mut frames: Vec<RawFrame> = Vec::with_capacity(256);
     let mut events = Vec::with_capacity(16);
@@ -195,6 +214,15 @@ pub fn run_virtual(
         }
         events.clear();
         while let Some(e) = port.poll_events() {
+            // Replay must feed the same bus events to the step.
+            log(
+                &mut batch,
+                Topic::Event,
+                now,
+                serde_json::to_vec(
+                    &serde_json::json!({"tick": tick, "bus_event": format!("{e:?}")}),
+                )?,
+            );
             events.push(e);
         }
         let operator = match controller.state() {
@@ -212,6 +240,16 @@ pub fn run_virtual(
             }
             _ => OperatorCommand::None,
         };
+        if operator != OperatorCommand::None {
+            log(
+                &mut batch,
+                Topic::Event,
+                now,
+                serde_json::to_vec(
+                    &serde_json::json!({"tick": tick, "operator": format!("{operator:?}")}),
+                )?,
+            );
+        }
         let outputs = controller.step(&TickInputs {
             frames: &frames,
             bus_events: &events,
@@ -232,7 +270,12 @@ pub fn run_virtual(
         }
         let pred = predictor.on_tick(&rec)?;
         log(&mut batch, Topic::Tick, now, serde_json::to_vec(&rec)?);
-        log(&mut batch, Topic::Prediction, now, serde_json::to_vec(&pred)?);
+        log(
+            &mut batch,
+            Topic::Prediction,
+            now,
+            serde_json::to_vec(&pred)?,
+        );
         results.on_tick(&rec, Some(&pred));
         if let Some(obs) = observer.as_mut() {
             obs(&rec, outputs.event.as_ref());

@@ -5,11 +5,16 @@
 //! owned by one logger thread (`logger.rs`): `mcap::Writer` compresses in the caller's thread.
 
 pub mod logger;
+pub mod messages;
 pub mod reader;
+pub mod recover;
+mod scan;
 pub mod schema;
 pub mod writer;
 
 pub use logger::{LogItem, Logger, LoggerHandle};
+pub use messages::{MessageRef, SessionMessages, read_messages, visit_messages};
 pub use reader::{ChannelInfo, SessionSummary, read_summary};
+pub use recover::{RecoverReport, recover, recover_bytes};
 pub use schema::{SESSION_SCHEMA_VERSION, Topic};
 pub use writer::{SessionInfo, SessionWriter, TelemetryError};

@@ -27,6 +27,12 @@ pub enum TelemetryError {
     Failed { path: String },
     #[error("{path}: {message}")]
     Format { path: String, message: String },
+    #[error("{path}: not an MCAP file (bad magic)")]
+    NotMcap { path: String },
+    #[error("{path}: damaged or incomplete session ({message}); try `gustrig recover`")]
+    Damaged { path: String, message: String },
+    #[error("{path}: nothing could be recovered ({message})")]
+    NothingRecovered { path: String, message: String },
 }
 
 /// Session metadata written into the file (so it is self-describing years later).

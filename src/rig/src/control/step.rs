@@ -16,7 +16,7 @@ const TICK_HZ: f64 = 256.0;
 pub const MAX_TX: usize = 4;
 
 /// Limits and timeouts, resolved from the rig config before the loop starts.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ControlLimits {
     pub gust_frequency_ratio: f64,
     pub max_rsc_speed_rev_per_s: f64,

@@ -1,0 +1,284 @@
+//! `gustrig replay`: feeds a session's logged CAN frames, bus events and operator commands
+//! through the same control step and predictor on a virtual clock. `--verify` demands the
+//! recomputed TickRecords and predictions equal the logged ones bit for bit; `--rig` swaps the
+//! model parameters and reports old prediction, new prediction and measurement per point.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use anyhow::{Context, anyhow};
+use clap::Args;
+use gustrig_config::RigConfig;
+use gustrig_frames::RawFrame;
+use gustrig_rig::BusEvent;
+use gustrig_rig::control::{
+    ControlLimits, Controller, OperatorCommand, TICK_NS, TestPlan, TickInputs,
+};
+use gustrig_telemetry::{SessionInfo, SessionWriter, Topic, read_messages};
+use serde_json::Value;
+
+use crate::exit::{CmdResult, Failure, bad_input, runtime};
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// Session log written by `gustrig run`.
+    pub session: PathBuf,
+    /// Re-run the predictor with this rig description instead of the logged one.
+    #[arg(long, value_name = "FILE")]
+    pub rig: Option<PathBuf>,
+    /// Require bit-exact agreement with the log (exit 1 naming the first differing tick).
+    #[arg(long)]
+    pub verify: bool,
+    /// Write the replayed session (with the new predictions) here.
+    #[arg(long, value_name = "NEW.mcap")]
+    pub out: Option<PathBuf>,
+}
+
+fn attachment<'a>(atts: &'a [(String, Vec<u8>)], name: &str) -> Option<&'a [u8]> {
+    atts.iter()
+        .find(|(n, _)| n == name)
+        .map(|(_, d)| d.as_slice())
+}
+
+fn parse_frame(v: &Value) -> Option<RawFrame> {
+    let id = u16::try_from(v.get("id")?.as_u64()?).ok()?;
+    let hex = v.get("data")?.as_str()?;
+    if hex.len() % 2 != 0 || hex.len() > 16 {
+        return None;
+    }
+    let bytes: Option<Vec<u8>> = (0..hex.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(hex.get(i..i + 2)?, 16).ok())
+        .collect();
+    RawFrame::new(id, &bytes?).ok()
+}
+
+fn bus_event(name: &str) -> Option<BusEvent> {
+    match name {
+        "BusOff" => Some(BusEvent::BusOff),
+        "ErrorPassive" => Some(BusEvent::ErrorPassive),
+        "ErrorWarning" => Some(BusEvent::ErrorWarning),
+        "ErrorActive" => Some(BusEvent::ErrorActive),
+        "Restarted" => Some(BusEvent::Restarted),
+        _ => None,
+    }
+}
+
+fn operator(name: &str) -> OperatorCommand {
+    match name {
+        "Start" => OperatorCommand::Start,
+        "Pause" => OperatorCommand::Pause,
+        "Resume" => OperatorCommand::Resume,
+        "Abort" => OperatorCommand::Abort,
+        _ => OperatorCommand::None,
+    }
+}
+
+/// First key whose value differs between two JSON objects (for the --verify message).
+fn first_difference(a: &Value, b: &Value) -> String {
+    match (a.as_object(), b.as_object()) {
+        (Some(x), Some(y)) => x
+            .iter()
+            .find(|(k, v)| y.get(*k) != Some(*v))
+            .map(|(k, v)| {
+                format!(
+                    "{k}: logged {v}, replayed {}",
+                    y.get(k).unwrap_or(&Value::Null)
+                )
+            })
+            .unwrap_or_else(|| "(same fields, different bytes)".into()),
+        _ => "(not JSON objects)".into(),
+    }
+}
+
+pub fn run(a: ReplayArgs) -> CmdResult {
+    let s = read_messages(&a.session).map_err(bad_input)?;
+    let name = a.session.display().to_string();
+    let plan_text = attachment(&s.attachments, "plan.toml")
+        .ok_or_else(|| bad_input(anyhow!("{name}: no plan.toml attachment")))?;
+    let plan = TestPlan::from_toml_str(
+        &String::from_utf8_lossy(plan_text),
+        &format!("{name}:plan.toml"),
+    )
+    .map_err(bad_input)?;
+    let limits: ControlLimits = serde_json::from_str(
+        s.metadata
+            .get("control_limits")
+            .ok_or_else(|| bad_input(anyhow!("{name}: session metadata has no control_limits")))?,
+    )
+    .map_err(|e| bad_input(anyhow!("{name}: control_limits: {e}")))?;
+    let logged_rig = attachment(&s.attachments, "rig.toml")
+        .ok_or_else(|| bad_input(anyhow!("{name}: no rig.toml attachment")))?;
+    let logged_cfg = RigConfig::from_toml_str(
+        &String::from_utf8_lossy(logged_rig),
+        &format!("{name}:rig.toml"),
+    )
+    .map_err(bad_input)?;
+    let cfg = match &a.rig {
+        Some(p) => RigConfig::load(p).map_err(bad_input)?,
+        None => logged_cfg,
+    };
+    if a.verify && a.rig.is_some() {
+        return Err(bad_input(anyhow!(
+            "--verify compares with the logged model: drop --rig"
+        )));
+    }
+
+    // Inputs per tick, from the log.
+    let ticks = s.topic(Topic::Tick.name());
+    let mut rx: BTreeMap<u64, Vec<RawFrame>> = BTreeMap::new();
+    for (t, data) in s.topic(Topic::CanRx.name()) {
+        let v: Value =
+            serde_json::from_slice(data).map_err(|e| bad_input(anyhow!("{name}: /can/rx: {e}")))?;
+        let f = parse_frame(&v)
+            .ok_or_else(|| bad_input(anyhow!("{name}: /can/rx at {t} ns: bad frame {v}")))?;
+        // A frame delivered at time t was drained by the first tick at or after t.
+        rx.entry(t.div_ceil(TICK_NS)).or_default().push(f);
+    }
+    let mut ops: BTreeMap<u64, OperatorCommand> = BTreeMap::new();
+    let mut bus_events: BTreeMap<u64, Vec<BusEvent>> = BTreeMap::new();
+    for (_, data) in s.topic(Topic::Event.name()) {
+        let Ok(v) = serde_json::from_slice::<Value>(data) else {
+            continue;
+        };
+        let Some(tick) = v.get("tick").and_then(Value::as_u64) else {
+            continue;
+        };
+        if let Some(o) = v.get("operator").and_then(Value::as_str) {
+            ops.insert(tick, operator(o));
+        }
+        if let Some(e) = v
+            .get("bus_event")
+            .and_then(Value::as_str)
+            .and_then(bus_event)
+        {
+            bus_events.entry(tick).or_default().push(e);
+        }
+    }
+    let logged_pred = s.topic(Topic::Prediction.name());
+
+    let mut controller = Controller::new(&plan, limits);
+    let mut predictor = gustrig_session::predictor_for(&cfg, &plan).map_err(bad_input)?;
+    let mut writer = match &a.out {
+        Some(p) => {
+            let mut info = SessionInfo::default();
+            info.entries.extend(s.metadata.clone());
+            info.entries.insert("replayed_from".into(), name.clone());
+            let mut w = SessionWriter::create(p, &info).map_err(runtime)?;
+            // The original attachments stay as they were (so the new file still verifies
+            // against the recorded rig); the override rides along beside them.
+            for (n, d) in &s.attachments {
+                w.attach(n, "application/octet-stream", d)
+                    .map_err(runtime)?;
+            }
+            if let Some(r) = &a.rig {
+                let text = std::fs::read(r).map_err(bad_input)?;
+                w.attach("rig-override.toml", "application/toml", &text)
+                    .map_err(runtime)?;
+            }
+            for topic in [Topic::CanRx, Topic::CanTx, Topic::Event, Topic::PointResult] {
+                for (t, d) in s.topic(topic.name()) {
+                    w.write(topic, *t, d).map_err(runtime)?;
+                }
+            }
+            Some(w)
+        }
+        None => None,
+    };
+    let empty = Vec::new();
+    let mut rms: BTreeMap<u32, [[f64; 3]; 5]> = BTreeMap::new();
+    let mut n_rec: BTreeMap<u32, u64> = BTreeMap::new();
+    for (i, (t, logged)) in ticks.iter().enumerate() {
+        let k = i as u64;
+        let out = controller.step(&TickInputs {
+            frames: rx.get(&k).unwrap_or(&empty),
+            bus_events: bus_events.get(&k).map(Vec::as_slice).unwrap_or(&[]),
+            operator: ops.get(&k).copied().unwrap_or_default(),
+            overrun: false,
+            logger_failed: false,
+        });
+        let rec_json = serde_json::to_vec(&out.record).map_err(runtime)?;
+        if a.verify && rec_json != *logged {
+            let (x, y): (Value, Value) = (
+                serde_json::from_slice(logged).unwrap_or(Value::Null),
+                serde_json::from_slice(&rec_json).unwrap_or(Value::Null),
+            );
+            return Err(Failure::Runtime(anyhow!(
+                "replay differs at tick {k} ({} ns): TickRecord {}",
+                t,
+                first_difference(&x, &y)
+            )));
+        }
+        let pred = predictor.on_tick(&out.record).map_err(runtime)?;
+        let pred_json = serde_json::to_vec(&pred).map_err(runtime)?;
+        if a.verify {
+            let logged_p = logged_pred.get(i).map(|p| &p.1);
+            if logged_p != Some(&pred_json) {
+                let x = logged_p
+                    .and_then(|p| serde_json::from_slice(p).ok())
+                    .unwrap_or(Value::Null);
+                let y: Value = serde_json::from_slice(&pred_json).unwrap_or(Value::Null);
+                return Err(Failure::Runtime(anyhow!(
+                    "replay differs at tick {k} ({t} ns): prediction {}",
+                    first_difference(&x, &y)
+                )));
+            }
+        }
+        if out.record.recording {
+            let old: Option<Value> = logged_pred
+                .get(i)
+                .and_then(|p| serde_json::from_slice(&p.1).ok());
+            let acc = rms.entry(out.record.segment).or_insert([[0.0; 3]; 5]);
+            *n_rec.entry(out.record.segment).or_default() += 1;
+            for c in 0..5 {
+                let old_c = old
+                    .as_ref()
+                    .and_then(|v| v["predicted"][c].as_f64())
+                    .unwrap_or(0.0);
+                acc[c][0] += out.record.values[c].powi(2);
+                acc[c][1] += old_c.powi(2);
+                acc[c][2] += pred.predicted[c].powi(2);
+            }
+        }
+        if let Some(w) = writer.as_mut() {
+            w.write(Topic::Tick, *t, &rec_json).map_err(runtime)?;
+            w.write(Topic::Prediction, *t, &pred_json)
+                .map_err(runtime)?;
+        }
+    }
+    if let Some(w) = writer {
+        w.finish()
+            .context("finishing the replayed session")
+            .map_err(runtime)?;
+    }
+    if a.verify {
+        println!(
+            "replay verified: {} ticks and predictions identical to the log, bit for bit",
+            ticks.len()
+        );
+        return Ok(());
+    }
+    println!(
+        "per point RMS (about zero) per channel: measured | logged prediction | new prediction"
+    );
+    let names = gustrig_rig::control::record::CHANNELS;
+    for (seg, acc) in &rms {
+        let n = n_rec.get(seg).copied().unwrap_or(1).max(1) as f64;
+        let label = plan
+            .segments
+            .get(*seg as usize)
+            .map(|s| s.label.as_str())
+            .unwrap_or("?");
+        println!("{label}");
+        for (c, a3) in acc.iter().enumerate() {
+            println!(
+                "  {:<26} {:>11.4e} | {:>11.4e} | {:>11.4e}",
+                names[c],
+                (a3[0] / n).sqrt(),
+                (a3[1] / n).sqrt(),
+                (a3[2] / n).sqrt()
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,219 @@
+//! Loading a session for the report: point results, and the record windows (measured and
+//! predicted per channel) of each test point.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+use anyhow::{Context, anyhow};
+use gustrig_telemetry::{Topic, visit_messages};
+use serde::Deserialize;
+
+/// Channels the predictor models (the gust angle, the sixth, is its input).
+pub const N: usize = 5;
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct ChannelResult {
+    pub channel: String,
+    pub measured_rms: f64,
+    pub predicted_rms: f64,
+    #[serde(default)]
+    pub ratio: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct PointResult {
+    pub segment: u32,
+    pub label: String,
+    #[serde(default)]
+    pub samples: u64,
+    #[serde(default)]
+    pub gust_frequency_hz: f64,
+    #[serde(default)]
+    pub airspeed_mps: f64,
+    pub channels: Vec<ChannelResult>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Static,
+    Harmonic,
+    Sweep,
+}
+
+impl Kind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Static => "static",
+            Kind::Harmonic => "harmonic",
+            Kind::Sweep => "sweep",
+        }
+    }
+}
+
+/// The record window of one segment, one sample per control tick.
+#[derive(Debug, Clone, Default)]
+pub struct Window {
+    pub measured: [Vec<f64>; N],
+    pub predicted: [Vec<f64>; N],
+    pub gust_frequency_hz: Vec<f64>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Point {
+    pub result: PointResult,
+    pub kind: Kind,
+    pub window: Window,
+}
+
+#[derive(Debug)]
+pub struct Session {
+    pub points: Vec<Point>,
+    pub sample_rate_hz: f64,
+    pub metadata: BTreeMap<String, String>,
+    /// Messages whose JSON did not parse (skipped, reported in the index).
+    pub bad_messages: u64,
+}
+
+#[derive(Deserialize)]
+struct Tick {
+    tick: u64,
+    segment: u32,
+    recording: bool,
+    values: Vec<f64>,
+    #[serde(default)]
+    gust_frequency_hz: f64,
+}
+
+#[derive(Deserialize)]
+struct Prediction {
+    tick: u64,
+    predicted: Vec<f64>,
+}
+
+/// The paper's DAQ rate, used when the session metadata does not say.
+const DEFAULT_RATE_HZ: f64 = 256.0;
+
+pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<Session> {
+    let mut results = Vec::new();
+    // (tick, segment, values, gust frequency) of recording ticks, in order.
+    let mut ticks: Vec<(u64, u32, [f64; N], f64)> = Vec::new();
+    let mut predictions: HashMap<u64, [f64; N]> = HashMap::new();
+    let mut bad = 0u64;
+    let (tick_t, pred_t, res_t) = (
+        Topic::Tick.name(),
+        Topic::Prediction.name(),
+        Topic::PointResult.name(),
+    );
+    let metadata = visit_messages(
+        path,
+        &mut |m| {
+            if m.topic == tick_t {
+                match serde_json::from_slice::<Tick>(m.data) {
+                    Ok(t) if t.values.len() >= N => {
+                        if t.recording {
+                            ticks.push((
+                                t.tick,
+                                t.segment,
+                                first_n(&t.values),
+                                t.gust_frequency_hz,
+                            ));
+                        }
+                    }
+                    _ => bad += 1,
+                }
+            } else if m.topic == pred_t {
+                match serde_json::from_slice::<Prediction>(m.data) {
+                    Ok(p) if p.predicted.len() >= N => {
+                        predictions.insert(p.tick, first_n(&p.predicted));
+                    }
+                    _ => bad += 1,
+                }
+            } else if m.topic == res_t {
+                match serde_json::from_slice::<PointResult>(m.data) {
+                    Ok(r) => results.push(r),
+                    Err(_) => bad += 1,
+                }
+            }
+        },
+        progress,
+    )
+    .with_context(|| format!("reading {}", path.display()))?;
+
+    if results.is_empty() {
+        return Err(anyhow!(
+            "{}: no {} messages: nothing to report",
+            path.display(),
+            res_t
+        ));
+    }
+    let sample_rate_hz = metadata
+        .get("tick_period_ns")
+        .and_then(|s| s.parse::<f64>().ok())
+        .filter(|ns| *ns > 0.0)
+        .map(|ns| 1e9 / ns)
+        .unwrap_or(DEFAULT_RATE_HZ);
+
+    let mut windows: BTreeMap<u32, Window> = BTreeMap::new();
+    for (tick, seg, values, f) in ticks {
+        let w = windows.entry(seg).or_default();
+        // The results use zeros when no prediction was available for a tick; so do we.
+        let p = predictions.get(&tick).copied().unwrap_or([0.0; N]);
+        for i in 0..N {
+            w.measured[i].push(values[i]);
+            w.predicted[i].push(p[i]);
+        }
+        w.gust_frequency_hz.push(f);
+    }
+    let points = results
+        .into_iter()
+        .map(|r| {
+            let window = windows.remove(&r.segment).unwrap_or_default();
+            let kind = classify(&r, &window);
+            Point {
+                result: r,
+                kind,
+                window,
+            }
+        })
+        .collect();
+    Ok(Session {
+        points,
+        sample_rate_hz,
+        metadata,
+        bad_messages: bad,
+    })
+}
+
+fn first_n(v: &[f64]) -> [f64; N] {
+    let mut a = [0.0; N];
+    a.copy_from_slice(&v[..N]);
+    a
+}
+
+/// By label first (the runner names points by kind); otherwise by the gust frequency during
+/// the record window, which a sweep varies and a static point holds at zero.
+fn classify(r: &PointResult, w: &Window) -> Kind {
+    let l = r.label.to_ascii_lowercase();
+    if l.starts_with("sweep") {
+        return Kind::Sweep;
+    }
+    if l.starts_with("harmonic") {
+        return Kind::Harmonic;
+    }
+    if l.starts_with("static") {
+        return Kind::Static;
+    }
+    let (lo, hi) = w
+        .gust_frequency_hz
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), f| {
+            (a.min(*f), b.max(*f))
+        });
+    if hi - lo > 1.0 {
+        Kind::Sweep
+    } else if r.gust_frequency_hz.abs() > 0.05 {
+        Kind::Harmonic
+    } else {
+        Kind::Static
+    }
+}

@@ -1,0 +1,191 @@
+//! A small figure model (stacked panels of line and marker series) rendered to PNG and SVG
+//! with plotters, plus its CSV.
+
+use std::path::Path;
+
+use anyhow::anyhow;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Style {
+    Line,
+    Markers,
+    LineMarkers,
+}
+
+#[derive(Debug, Clone)]
+pub struct Series {
+    pub name: String,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub style: Style,
+    /// 0 = test (measured), 1 = theory (predicted), as the paper colours them.
+    pub colour: usize,
+}
+
+#[derive(Debug, Clone)]
+pub struct Panel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    /// Plot log10(y) (non-positive values dropped): PSDs and RMS across points span decades.
+    pub log_y: bool,
+    pub series: Vec<Series>,
+}
+
+#[derive(Debug, Clone)]
+pub struct Figure {
+    pub stem: String,
+    pub title: String,
+    pub panels: Vec<Panel>,
+}
+
+const COLOURS: [RGBColor; 4] = [
+    RGBColor(200, 30, 30),
+    RGBColor(20, 70, 200),
+    RGBColor(20, 150, 60),
+    RGBColor(120, 120, 120),
+];
+
+const WIDTH: u32 = 1000;
+const PANEL_HEIGHT: u32 = 240;
+
+impl Figure {
+    /// Writes `<stem>.png` and `<stem>.svg` into `dir`.
+    pub fn render(&self, dir: &Path) -> anyhow::Result<()> {
+        let size = (WIDTH, PANEL_HEIGHT * self.panels.len().max(1) as u32 + 40);
+        let png = dir.join(format!("{}.png", self.stem));
+        let svg = dir.join(format!("{}.svg", self.stem));
+        draw(BitMapBackend::new(&png, size).into_drawing_area(), self)
+            .map_err(|e| anyhow!("{}: {e}", png.display()))?;
+        draw(SVGBackend::new(&svg, size).into_drawing_area(), self)
+            .map_err(|e| anyhow!("{}: {e}", svg.display()))?;
+        Ok(())
+    }
+}
+
+fn finite_points(s: &Series, log_y: bool) -> Vec<(f64, f64)> {
+    s.x.iter()
+        .zip(&s.y)
+        .filter(|(x, y)| x.is_finite() && y.is_finite() && (!log_y || **y > 0.0))
+        .map(|(x, y)| (*x, if log_y { y.log10() } else { *y }))
+        .collect()
+}
+
+/// A non-empty range covering `v`, padded so flat data still gets an axis.
+fn range(v: impl Iterator<Item = f64>, pad_frac: f64) -> (f64, f64) {
+    let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    if !lo.is_finite() || !hi.is_finite() {
+        return (0.0, 1.0);
+    }
+    let span = hi - lo;
+    let pad = if span > 0.0 {
+        span * pad_frac
+    } else {
+        lo.abs().max(1e-12) * 0.1
+    };
+    (lo - pad, hi + pad)
+}
+
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let root = root.titled(&fig.title, ("sans-serif", 22)).map_err(e)?;
+    let areas = root.split_evenly((fig.panels.len().max(1), 1));
+    for (area, panel) in areas.iter().zip(&fig.panels) {
+        let pts: Vec<Vec<(f64, f64)>> = panel
+            .series
+            .iter()
+            .map(|s| finite_points(s, panel.log_y))
+            .collect();
+        let (x0, x1) = range(pts.iter().flatten().map(|p| p.0), 0.02);
+        let (y0, y1) = range(pts.iter().flatten().map(|p| p.1), 0.08);
+        let mut chart = ChartBuilder::on(area)
+            .caption(&panel.title, ("sans-serif", 15))
+            .margin(6)
+            .x_label_area_size(32)
+            .y_label_area_size(72)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(e)?;
+        let log_fmt = |v: &f64| format!("1e{v:.1}");
+        let lin_fmt = |v: &f64| format!("{v:.3e}");
+        let y_fmt: &dyn Fn(&f64) -> String = if panel.log_y { &log_fmt } else { &lin_fmt };
+        chart
+            .configure_mesh()
+            .x_desc(panel.x_label.as_str())
+            .y_desc(panel.y_label.as_str())
+            .y_label_formatter(y_fmt)
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(e)?;
+        for (s, p) in panel.series.iter().zip(pts) {
+            let c = COLOURS[s.colour % COLOURS.len()];
+            if matches!(s.style, Style::Line | Style::LineMarkers) {
+                chart
+                    .draw_series(LineSeries::new(p.iter().copied(), c.stroke_width(2)))
+                    .map_err(e)?
+                    .label(s.name.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c));
+            }
+            if matches!(s.style, Style::Markers | Style::LineMarkers) {
+                let drawn = chart
+                    .draw_series(p.iter().map(|&q| Circle::new(q, 4, c.filled())))
+                    .map_err(e)?;
+                if s.style == Style::Markers {
+                    drawn
+                        .label(s.name.as_str())
+                        .legend(move |(x, y)| Circle::new((x + 9, y), 4, c.filled()));
+                }
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(e)?;
+    }
+    root.present().map_err(e)?;
+    Ok(())
+}
+
+/// Wide CSV for figures whose series share one x per panel: `x, <panel>/<series>...` in rows
+/// of the longest series (shorter ones are left empty).
+pub fn wide_csv(fig: &Figure, x_name: &str) -> String {
+    let cols: Vec<(&Panel, &Series)> = fig
+        .panels
+        .iter()
+        .flat_map(|p| p.series.iter().map(move |s| (p, s)))
+        .collect();
+    let mut out = String::from(x_name);
+    for (p, s) in &cols {
+        out.push_str(&format!(
+            ",{} {}",
+            p.title.split(' ').next().unwrap_or(""),
+            s.name
+        ));
+    }
+    out.push('\n');
+    let rows = cols.iter().map(|(_, s)| s.x.len()).max().unwrap_or(0);
+    let x_of = cols.iter().max_by_key(|(_, s)| s.x.len());
+    for i in 0..rows {
+        let x = x_of
+            .and_then(|(_, s)| s.x.get(i))
+            .copied()
+            .unwrap_or(f64::NAN);
+        out.push_str(&format!("{x}"));
+        for (_, s) in &cols {
+            match s.y.get(i) {
+                Some(v) => out.push_str(&format!(",{v:e}")),
+                None => out.push(','),
+            }
+        }
+        out.push('\n');
+    }
+    out
+}

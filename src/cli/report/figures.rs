@@ -1,0 +1,327 @@
+//! The report's figures, built from the loaded session.
+
+use gustrig_model::signal::{amplitude_spectrum, averaged_psd, detrend_mean};
+
+use super::data::{Kind, N, Point, Session};
+use super::figure::{Figure, Panel, Series, Style, wide_csv};
+
+/// Sweep PSDs use the paper's 1024-point segments (4 s at 256 Hz: one sweep period).
+pub const PSD_SEGMENT: usize = 1024;
+
+#[derive(Debug)]
+pub struct Built {
+    pub figure: Figure,
+    pub csv: String,
+    pub caption: String,
+}
+
+fn channel_name(s: &Session, i: usize) -> String {
+    s.points
+        .iter()
+        .find_map(|p| p.result.channels.get(i).map(|c| c.channel.clone()))
+        .unwrap_or_else(|| format!("channel {i}"))
+}
+
+/// SI unit from the channel-name suffix (`_m`, `_mps2`, `_rad`).
+fn unit(name: &str) -> &'static str {
+    if name.ends_with("_mps2") {
+        "m/s^2"
+    } else if name.ends_with("_rad") {
+        "rad"
+    } else if name.ends_with("_m") {
+        "m"
+    } else {
+        ""
+    }
+}
+
+pub fn build(s: &Session) -> Vec<Built> {
+    let mut out = vec![point_rms(s)];
+    if s.points.iter().any(|p| p.kind == Kind::Harmonic) {
+        out.push(frequency_response(s));
+    }
+    for p in &s.points {
+        match p.kind {
+            Kind::Harmonic if !p.window.measured[0].is_empty() => {
+                out.push(time_history(s, p));
+                out.push(spectrum(s, p));
+            }
+            Kind::Sweep if p.window.measured[0].len() >= PSD_SEGMENT => out.push(psd(s, p)),
+            _ => {}
+        }
+    }
+    out
+}
+
+/// One row per point and channel, straight from /controller/point_results.
+fn results_csv(points: &[&Point]) -> String {
+    let mut csv = String::from(
+        "segment,label,kind,gust_frequency_hz,airspeed_mps,samples,channel,measured_rms,predicted_rms,ratio\n",
+    );
+    for p in points {
+        let r = &p.result;
+        for c in &r.channels {
+            csv.push_str(&format!(
+                "{},\"{}\",{},{},{},{},{},{:e},{:e},{}\n",
+                r.segment,
+                r.label.replace('"', "'"),
+                p.kind.name(),
+                r.gust_frequency_hz,
+                r.airspeed_mps,
+                r.samples,
+                c.channel,
+                c.measured_rms,
+                c.predicted_rms,
+                c.ratio.map(|v| format!("{v:e}")).unwrap_or_default()
+            ));
+        }
+    }
+    csv
+}
+
+fn rms_of(p: &Point, i: usize) -> (f64, f64) {
+    p.result
+        .channels
+        .get(i)
+        .map(|c| (c.measured_rms, c.predicted_rms))
+        .unwrap_or((f64::NAN, f64::NAN))
+}
+
+fn point_rms(s: &Session) -> Built {
+    let pts: Vec<&Point> = s.points.iter().collect();
+    let x: Vec<f64> = (0..pts.len()).map(|i| i as f64).collect();
+    let panels = (0..N)
+        .map(|i| {
+            let name = channel_name(s, i);
+            let (m, p): (Vec<f64>, Vec<f64>) = pts.iter().map(|q| rms_of(q, i)).unzip();
+            Panel {
+                title: format!("{name} RMS"),
+                x_label: "point (order in the plan)".into(),
+                y_label: format!("RMS [{}]", unit(&name)),
+                log_y: true,
+                series: vec![
+                    Series {
+                        name: "test".into(),
+                        x: x.clone(),
+                        y: m,
+                        style: Style::Markers,
+                        colour: 0,
+                    },
+                    Series {
+                        name: "theory".into(),
+                        x: x.clone(),
+                        y: p,
+                        style: Style::Markers,
+                        colour: 1,
+                    },
+                ],
+            }
+        })
+        .collect();
+    Built {
+        figure: Figure {
+            stem: "point_rms".into(),
+            title: "Measured vs predicted RMS per point".into(),
+            panels,
+        },
+        csv: results_csv(&pts),
+        caption:
+            "RMS about the record mean per point and channel (test: measured, theory: predicted)"
+                .into(),
+    }
+}
+
+fn frequency_response(s: &Session) -> Built {
+    let mut pts: Vec<&Point> = s
+        .points
+        .iter()
+        .filter(|p| p.kind == Kind::Harmonic)
+        .collect();
+    pts.sort_by(|a, b| {
+        a.result
+            .gust_frequency_hz
+            .total_cmp(&b.result.gust_frequency_hz)
+    });
+    let f: Vec<f64> = pts.iter().map(|p| p.result.gust_frequency_hz).collect();
+    let panels = (0..N)
+        .map(|i| {
+            let name = channel_name(s, i);
+            let (m, p): (Vec<f64>, Vec<f64>) = pts.iter().map(|q| rms_of(q, i)).unzip();
+            Panel {
+                title: format!("{name} frequency response"),
+                x_label: "gust frequency [Hz]".into(),
+                y_label: format!("RMS [{}]", unit(&name)),
+                log_y: false,
+                series: vec![
+                    Series {
+                        name: "theory".into(),
+                        x: f.clone(),
+                        y: p,
+                        style: Style::LineMarkers,
+                        colour: 1,
+                    },
+                    Series {
+                        name: "test".into(),
+                        x: f.clone(),
+                        y: m,
+                        style: Style::Markers,
+                        colour: 0,
+                    },
+                ],
+            }
+        })
+        .collect();
+    Built {
+        figure: Figure {
+            stem: "frequency_response".into(),
+            title: "Frequency response: RMS vs gust frequency (harmonic points)".into(),
+            panels,
+        },
+        csv: results_csv(&pts),
+        caption: "RMS vs gust frequency of the harmonic dwells, theory and test overlaid (paper Figs. 8, 10, 13)".into(),
+    }
+}
+
+/// Panels of test and theory per channel over a common x.
+fn overlay(
+    s: &Session,
+    title: impl Fn(&str) -> String,
+    x_label: &str,
+    y_label: impl Fn(&str) -> String,
+    log_y: bool,
+    data: impl Fn(usize) -> (Vec<f64>, Vec<f64>, Vec<f64>),
+) -> Vec<Panel> {
+    (0..N)
+        .map(|i| {
+            let name = channel_name(s, i);
+            let (x, m, p) = data(i);
+            Panel {
+                title: title(&name),
+                x_label: x_label.into(),
+                y_label: y_label(unit(&name)),
+                log_y,
+                series: vec![
+                    Series {
+                        name: "test".into(),
+                        x: x.clone(),
+                        y: m,
+                        style: Style::Line,
+                        colour: 0,
+                    },
+                    Series {
+                        name: "theory".into(),
+                        x,
+                        y: p,
+                        style: Style::Line,
+                        colour: 1,
+                    },
+                ],
+            }
+        })
+        .collect()
+}
+
+/// The mean is removed, so the DC line is rounding noise that would stretch a log axis over
+/// twenty decades.
+fn skip_dc(f: Vec<f64>, m: Vec<f64>, p: Vec<f64>) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let tail = |v: Vec<f64>| v.into_iter().skip(1).collect::<Vec<_>>();
+    (tail(f), tail(m), tail(p))
+}
+
+fn time_history(s: &Session, pt: &Point) -> Built {
+    let fs = s.sample_rate_hz;
+    let w = &pt.window;
+    let panels = overlay(
+        s,
+        |n| format!("{n} time history"),
+        "time in record window [s]",
+        |u| format!("[{u}]"),
+        false,
+        |i| {
+            let t = (0..w.measured[i].len()).map(|k| k as f64 / fs).collect();
+            (
+                t,
+                detrend_mean(&w.measured[i]),
+                detrend_mean(&w.predicted[i]),
+            )
+        },
+    );
+    let figure = Figure {
+        stem: format!("point{:02}_time", pt.result.segment),
+        title: format!(
+            "{}: time history (record window, mean removed)",
+            pt.result.label
+        ),
+        panels,
+    };
+    let csv = wide_csv(&figure, "time_s");
+    Built {
+        figure,
+        csv,
+        caption: "time history of the record window, theory and test (paper Figs. 9, 11, 14)"
+            .into(),
+    }
+}
+
+fn spectrum(s: &Session, pt: &Point) -> Built {
+    let fs = s.sample_rate_hz;
+    let w = &pt.window;
+    let panels = overlay(
+        s,
+        |n| format!("{n} amplitude spectrum"),
+        "frequency [Hz]",
+        |u| format!("amplitude [{u}]"),
+        false,
+        |i| {
+            let (f, m) = amplitude_spectrum(&detrend_mean(&w.measured[i]), fs);
+            let (_, p) = amplitude_spectrum(&detrend_mean(&w.predicted[i]), fs);
+            skip_dc(f, m, p)
+        },
+    );
+    let figure = Figure {
+        stem: format!("point{:02}_fft", pt.result.segment),
+        title: format!("{}: FFT of the record window", pt.result.label),
+        panels,
+    };
+    let csv = wide_csv(&figure, "frequency_hz");
+    Built {
+        figure,
+        csv,
+        caption: "single-sided amplitude spectrum of the record window (paper Figs. 9, 11, 14)"
+            .into(),
+    }
+}
+
+fn psd(s: &Session, pt: &Point) -> Built {
+    let fs = s.sample_rate_hz;
+    let w = &pt.window;
+    let segments = w.measured[0].len() / PSD_SEGMENT;
+    let panels = overlay(
+        s,
+        |n| format!("{n} PSD"),
+        "frequency [Hz]",
+        |u| format!("PSD [{u}^2/Hz]"),
+        true,
+        |i| {
+            let (f, m) = averaged_psd(&w.measured[i], fs, PSD_SEGMENT);
+            let (_, p) = averaged_psd(&w.predicted[i], fs, PSD_SEGMENT);
+            skip_dc(f, m, p)
+        },
+    );
+    let figure = Figure {
+        stem: format!("point{:02}_psd", pt.result.segment),
+        title: format!(
+            "{}: PSD averaged over {segments} segments of {PSD_SEGMENT} points",
+            pt.result.label
+        ),
+        panels,
+    };
+    let csv = wide_csv(&figure, "frequency_hz");
+    Built {
+        figure,
+        csv,
+        caption: format!(
+            "sweep PSD averaged over {segments} sweep periods, theory and test (paper Figs. 19-25)"
+        ),
+    }
+}

@@ -1,0 +1,101 @@
+//! `index.html`: the summary table and links to every figure's PNG, SVG and CSV.
+
+use std::path::Path;
+
+use super::data::Session;
+use super::figures::Built;
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn fmt(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.4e}")
+    } else {
+        "-".into()
+    }
+}
+
+pub fn index(session_path: &Path, s: &Session, figs: &[&Built]) -> String {
+    let name = session_path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let mut h = String::new();
+    h.push_str(&format!(
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>gustrig report: {n}</title>\n\
+         <style>body{{font-family:sans-serif;margin:1.5em}}table{{border-collapse:collapse}}\
+         td,th{{border:1px solid #bbb;padding:2px 6px;text-align:right}}\
+         th{{background:#eee}}td.l{{text-align:left}}img{{max-width:100%}}</style></head><body>\n\
+         <h1>Session report: {n}</h1>\n",
+        n = esc(&name)
+    ));
+    if !s.metadata.is_empty() {
+        h.push_str("<h2>Session</h2>\n<table>\n");
+        for (k, v) in &s.metadata {
+            h.push_str(&format!(
+                "<tr><td class=\"l\">{}</td><td class=\"l\">{}</td></tr>\n",
+                esc(k),
+                esc(v)
+            ));
+        }
+        h.push_str("</table>\n");
+    }
+    if s.bad_messages > 0 {
+        h.push_str(&format!(
+            "<p><b>{} message(s) could not be decoded and were skipped.</b></p>\n",
+            s.bad_messages
+        ));
+    }
+    h.push_str(
+        "<h2>Points: measured (test) vs predicted (theory) RMS</h2>\n<table>\n\
+         <tr><th>segment</th><th>point</th><th>kind</th><th>f gust [Hz]</th><th>U [m/s]</th>\
+         <th>samples</th><th>channel</th><th>measured RMS</th><th>predicted RMS</th><th>ratio</th></tr>\n",
+    );
+    for p in &s.points {
+        let r = &p.result;
+        let rows = r.channels.len().max(1);
+        for (i, c) in r.channels.iter().enumerate() {
+            h.push_str("<tr>");
+            if i == 0 {
+                h.push_str(&format!(
+                    "<td rowspan=\"{rows}\">{}</td><td rowspan=\"{rows}\" class=\"l\">{}</td>\
+                     <td rowspan=\"{rows}\">{}</td><td rowspan=\"{rows}\">{:.3}</td>\
+                     <td rowspan=\"{rows}\">{:.2}</td><td rowspan=\"{rows}\">{}</td>",
+                    r.segment,
+                    esc(&r.label),
+                    p.kind.name(),
+                    r.gust_frequency_hz,
+                    r.airspeed_mps,
+                    r.samples
+                ));
+            }
+            h.push_str(&format!(
+                "<td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+                esc(&c.channel),
+                fmt(c.measured_rms),
+                fmt(c.predicted_rms),
+                c.ratio
+                    .map(|v| format!("{v:.3}"))
+                    .unwrap_or_else(|| "-".into())
+            ));
+        }
+    }
+    h.push_str("</table>\n<h2>Figures</h2>\n");
+    for f in figs {
+        let stem = esc(&f.figure.stem);
+        h.push_str(&format!(
+            "<h3>{}</h3>\n<p>{} &mdash; <a href=\"{stem}.png\">PNG</a> \
+             <a href=\"{stem}.svg\">SVG</a> <a href=\"{stem}.csv\">CSV</a></p>\n\
+             <img src=\"{stem}.png\" alt=\"{stem}\">\n",
+            esc(&f.figure.title),
+            esc(&f.caption)
+        ));
+    }
+    h.push_str("</body></html>\n");
+    h
+}

@@ -1,0 +1,118 @@
+//! Message iteration for readers (reports, replay): a visitor over every message of a
+//! finished session, with byte progress for long files.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use crate::scan::{self, Item};
+use crate::writer::TelemetryError;
+
+/// One message as handed to a visitor.
+#[derive(Debug, Clone, Copy)]
+pub struct MessageRef<'a> {
+    pub topic: &'a str,
+    pub log_time_ns: u64,
+    pub data: &'a [u8],
+}
+
+/// Everything in a session, grouped by topic, in file order (log time order for our writer).
+#[derive(Debug, Clone, Default)]
+pub struct SessionMessages {
+    pub topics: BTreeMap<String, Vec<(u64, Vec<u8>)>>,
+    pub attachments: Vec<(String, Vec<u8>)>,
+    pub metadata: BTreeMap<String, String>,
+}
+
+impl SessionMessages {
+    pub fn topic(&self, name: &str) -> &[(u64, Vec<u8>)] {
+        self.topics.get(name).map(Vec::as_slice).unwrap_or(&[])
+    }
+}
+
+fn read_file(path: &Path) -> Result<Vec<u8>, TelemetryError> {
+    std::fs::read(path).map_err(|source| TelemetryError::Io {
+        path: path.display().to_string(),
+        source,
+    })
+}
+
+/// Calls `visit` for every message of a complete session and `progress(done, total)` with the
+/// bytes scanned. A truncated or damaged file is an error (after the intact part was visited)
+/// so that a report never silently describes half a session.
+pub fn visit_messages(
+    path: &Path,
+    visit: &mut dyn FnMut(MessageRef<'_>),
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<BTreeMap<String, String>, TelemetryError> {
+    visit_all(path, visit, &mut |_, _| {}, progress)
+}
+
+fn visit_all(
+    path: &Path,
+    visit: &mut dyn FnMut(MessageRef<'_>),
+    attachment: &mut dyn FnMut(String, Vec<u8>),
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<BTreeMap<String, String>, TelemetryError> {
+    let p = path.display().to_string();
+    let bytes = read_file(path)?;
+    let mut topics: BTreeMap<u16, String> = BTreeMap::new();
+    let mut metadata = BTreeMap::new();
+    let mut unknown_channel = 0u64;
+    let st = scan::scan(
+        &bytes,
+        &mut |item| match item {
+            Item::Channel(c) => {
+                topics.entry(c.id).or_insert(c.topic);
+            }
+            Item::Message { header, data } => match topics.get(&header.channel_id) {
+                Some(topic) => visit(MessageRef {
+                    topic,
+                    log_time_ns: header.log_time,
+                    data: &data,
+                }),
+                None => unknown_channel += 1,
+            },
+            Item::Metadata(m) => metadata.extend(m.metadata),
+            Item::Attachment { header, data } => attachment(header.name, data.into_owned()),
+            _ => {}
+        },
+        progress,
+    )
+    .map_err(|_| TelemetryError::NotMcap { path: p.clone() })?;
+    if st.damaged() || unknown_channel > 0 {
+        let mut why = st.notes.clone();
+        if st.chunks_damaged > 0 {
+            why.push(format!("{} damaged chunk(s)", st.chunks_damaged));
+        }
+        if unknown_channel > 0 {
+            why.push(format!("{unknown_channel} message(s) on unknown channels"));
+        }
+        return Err(TelemetryError::Damaged {
+            path: p,
+            message: why.join("; "),
+        });
+    }
+    Ok(metadata)
+}
+
+/// Reads a whole complete session into memory, grouped by topic.
+pub fn read_messages(path: &Path) -> Result<SessionMessages, TelemetryError> {
+    let mut topics: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
+    let mut attachments = Vec::new();
+    let metadata = visit_all(
+        path,
+        &mut |m| {
+            topics
+                .entry(m.topic.to_string())
+                .or_default()
+                .push((m.log_time_ns, m.data.to_vec()));
+        },
+        &mut |name, data| attachments.push((name, data)),
+        &mut |_, _| {},
+    )?;
+    Ok(SessionMessages {
+        topics,
+        attachments,
+        metadata,
+    })
+}
