@@ -16,12 +16,15 @@ fn quickstart_completes_and_logs_every_channel() {
     let dir = std::env::temp_dir().join(format!("gustrig-run-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("tmp");
     let out = dir.join("q.mcap");
+    let report = dir.join("report");
     let o = gustrig(&[
         "run",
         "--plan",
         "rig-config/plans/quickstart.toml",
         "--out",
         out.to_str().expect("utf8"),
+        "--report",
+        report.to_str().expect("utf8"),
     ]);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
@@ -32,6 +35,7 @@ fn quickstart_completes_and_logs_every_channel() {
     );
     assert!(stdout.contains("harmonic 12.5 Hz at 18.5 m/s"), "{stdout}");
     assert!(stdout.contains("sweep"), "{stdout}");
+    assert!(report.join("index.html").is_file() && report.join("frequency_response.png").is_file());
 
     let info = gustrig(&["mcap", "info", out.to_str().expect("utf8"), "--json"]);
     assert!(

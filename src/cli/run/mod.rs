@@ -39,6 +39,9 @@ pub struct RunArgs {
     /// Session log.
     #[arg(long, value_name = "FILE.mcap")]
     pub out: PathBuf,
+    /// Also write the researcher's report (figures, CSV, index.html) into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub report: Option<PathBuf>,
     /// Skip the predicted-flutter pre-arm check (virtual rig rehearsals only).
     #[arg(long)]
     pub no_flutter_check: bool,
@@ -100,6 +103,13 @@ pub fn run(a: RunArgs) -> CmdResult {
         outcome.ticks as f64 / 256.0,
         outcome.wall_s
     );
+    // The log is finished and valid even after a trip: report on what was recorded.
+    if let Some(dir) = &a.report {
+        crate::report::run(crate::report::ReportArgs {
+            session: a.out.clone(),
+            out: dir.clone(),
+        })?;
+    }
     match outcome.trip {
         None => Ok(()),
         Some(reason) => {
