@@ -1,16 +1,10 @@
 //! End-to-end: `gustrig can decode` on candump logs, including damaged ones, and `can dump` on
 //! an interface that does not exist (this machine has no SocketCAN).
 
-use std::process::Command;
-
 use gustrig_frames::{DriveCommand, SyncTick};
 
-fn gustrig(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gustrig"))
-        .args(args)
-        .output()
-        .expect("run gustrig")
-}
+mod common;
+use common::gustrig;
 
 fn line(t: &str, f: &gustrig_frames::RawFrame) -> String {
     let hex: String = f.data().iter().map(|b| format!("{b:02X}")).collect();

@@ -1,14 +1,7 @@
 //! End-to-end: the model subcommands of the real binary, their JSON contracts and exit codes.
 
-use std::process::Command;
-
-fn gustrig(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gustrig"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run gustrig")
-}
+mod common;
+use common::gustrig;
 
 fn json_of(out: &std::process::Output) -> serde_json::Value {
     assert!(

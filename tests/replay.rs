@@ -2,15 +2,8 @@
 //! predictions bit for bit; with a changed rig it reports old vs new prediction and measured,
 //! and the file it writes no longer verifies against the recorded rig (exit 1 naming the tick).
 
-use std::process::Command;
-
-fn gustrig(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gustrig"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run gustrig")
-}
+mod common;
+use common::gustrig;
 
 const PLAN: &str = r#"
 [plan]

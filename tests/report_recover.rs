@@ -3,18 +3,13 @@
 //! truncated and corrupted sessions with the documented exit codes and never panics.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::OnceLock;
 
 use serde_json::Value;
 
-fn gustrig(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gustrig"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run gustrig")
-}
+mod common;
+use common::gustrig;
 
 fn s(p: &Path) -> &str {
     p.to_str().expect("utf8 path")

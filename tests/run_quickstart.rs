@@ -1,15 +1,8 @@
 //! End-to-end: the quickstart plan against the in-process virtual rig on the virtual clock
 //! completes, and its MCAP holds every channel with the expected message counts.
 
-use std::process::Command;
-
-fn gustrig(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_gustrig"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run gustrig")
-}
+mod common;
+use common::gustrig;
 
 #[test]
 fn quickstart_completes_and_logs_every_channel() {
