@@ -13,6 +13,7 @@ mod replay;
 mod report;
 mod rig_args;
 mod run;
+mod signals;
 mod sim_rig;
 mod simulate;
 

@@ -34,23 +34,6 @@ pub struct SimRigArgs {
     pub duration_s: Option<f64>,
 }
 
-/// Ctrl-C (and SIGTERM) set the stop flag; the rig then stops its nodes cleanly and releases
-/// the bus. tokio only watches the signals, on its own thread.
-fn watch_signals(stop: Arc<AtomicBool>) {
-    std::thread::spawn(move || {
-        let Ok(rt) = tokio::runtime::Builder::new_current_thread()
-            .enable_all()
-            .build()
-        else {
-            return;
-        };
-        rt.block_on(async {
-            let _ = tokio::signal::ctrl_c().await;
-        });
-        stop.store(true, Ordering::SeqCst);
-    });
-}
-
 pub fn run(a: SimRigArgs) -> CmdResult {
     let cfg = RigConfig::load(&a.rig).map_err(bad_input)?;
     let faults = match &a.faults {
@@ -74,7 +57,7 @@ pub fn run(a: SimRigArgs) -> CmdResult {
         ..SimOptions::default()
     };
     let stop = Arc::new(AtomicBool::new(false));
-    watch_signals(stop.clone());
+    crate::signals::watch_ctrl_c(stop.clone());
     if let Some(d) = a.duration_s {
         let d = check_range("--duration-s", d, 0.01, 1.0e6, "a duration in s")?;
         let s2 = stop.clone();

@@ -62,21 +62,12 @@ pub fn run(a: RunArgs) -> CmdResult {
                 })?;
         }
     }
-    if a.backend == "sim-ipc" {
-        // Fail early and clearly when nobody is on the bus.
-        gustrig_rig::can::ipc_bus::RigPresence::check(&a.bus).map_err(|e| {
-            runtime(anyhow!(
-                "{e} (start `gustrig sim-rig --bus {}` in another terminal)",
-                a.bus
-            ))
-        })?;
+    if a.backend != "sim" {
+        return run_real(&a, &cfg, &plan);
     }
-    if a.clock != ClockArg::Virtual || a.backend != "sim" {
-        return Err(runtime(anyhow!(
-            "--backend {} --clock {:?}: only the in-process virtual rig on the virtual clock \
-             (--backend sim --clock virtual) is implemented so far",
-            a.backend,
-            a.clock
+    if a.clock != ClockArg::Virtual {
+        return Err(bad_input(anyhow!(
+            "--backend sim runs on the virtual clock; use --backend sim-ipc with `gustrig sim-rig` for real time"
         )));
     }
     let faults = match &a.faults {
@@ -110,6 +101,76 @@ pub fn run(a: RunArgs) -> CmdResult {
             out: dir.clone(),
         })?;
     }
+    match outcome.trip {
+        None => Ok(()),
+        Some(reason) => {
+            eprintln!("aborted by interlock: {reason}");
+            Err(Failure::Interlock(anyhow!("interlock: {reason}")))
+        }
+    }
+}
+
+/// Real clock against the iceoryx2 virtual bus or SocketCAN.
+fn run_real(a: &RunArgs, cfg: &RigConfig, plan: &TestPlan) -> CmdResult {
+    if a.clock != ClockArg::Real {
+        return Err(bad_input(anyhow!(
+            "--backend {} needs --clock real",
+            a.backend
+        )));
+    }
+    let mut backend: Box<dyn gustrig_rig::CanBackend> = if a.backend == "sim-ipc" {
+        // Fail early and clearly when nobody is on the bus.
+        gustrig_rig::can::ipc_bus::RigPresence::check(&a.bus)
+            .map_err(|e| runtime(anyhow!("{e} (with --bus {})", a.bus)))?;
+        Box::new(gustrig_rig::can::ipc_bus::IpcBus::open_active(&a.bus).map_err(runtime)?)
+    } else if let Some(iface) = a.backend.strip_prefix("socketcan:") {
+        let mut b = gustrig_rig::can::socketcan_backend::SocketCanBackend::open(
+            iface,
+            gustrig_rig::can::MonotonicClock::new(),
+        )
+        .map_err(runtime)?;
+        gustrig_rig::CanBackend::activate(&mut b).map_err(runtime)?;
+        Box::new(b)
+    } else {
+        return Err(bad_input(anyhow!(
+            "--backend {}: expected sim, sim-ipc or socketcan:IFACE",
+            a.backend
+        )));
+    };
+    let limits = limits_for(cfg, plan, a.no_flutter_check)?;
+    let rt = &cfg.realtime;
+    // Requested knobs are recorded with their outcome, never silently ignored.
+    let knobs = format!(
+        "requested sched_fifo_priority={} lock_memory={} cpu_affinity={:?}; applied: none (not implemented yet: the loop runs at normal priority)",
+        rt.sched_fifo_priority, rt.lock_memory, rt.cpu_affinity
+    );
+    eprintln!("real-time knobs: {knobs}");
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    crate::signals::watch_ctrl_c(stop.clone());
+    let spec = gustrig_session::RealtimeSpec {
+        limits,
+        out: &a.out,
+        rig_text: read_text(&a.rig),
+        plan_text: read_text(&a.plan),
+        backend_name: a.backend.clone(),
+        metadata: vec![("realtime".into(), knobs)],
+    };
+    let (outcome, late) = gustrig_session::run_realtime(cfg, plan, spec, backend.as_mut(), &stop)
+        .context("real-time run")
+        .map_err(runtime)?;
+    println!("{}", outcome.table);
+    println!(
+        "session: {} ({} ticks, {:.2} s wall); tick lateness p50 {:.3} ms, p99 {:.3} ms, p99.9 {:.3} ms, max {:.3} ms; {} overruns, {} missed periods",
+        a.out.display(),
+        outcome.ticks,
+        outcome.wall_s,
+        late.percentile_ns(50.0) as f64 * 1e-6,
+        late.percentile_ns(99.0) as f64 * 1e-6,
+        late.percentile_ns(99.9) as f64 * 1e-6,
+        late.max_ns as f64 * 1e-6,
+        late.overruns,
+        late.missed_periods
+    );
     match outcome.trip {
         None => Ok(()),
         Some(reason) => {

@@ -18,6 +18,8 @@ pub enum SessionError {
     Config(#[from] gustrig_config::ConfigError),
     #[error("encoding a log record: {0}")]
     Json(#[from] serde_json::Error),
+    #[error("thread: {0}")]
+    Thread(String),
     #[error(
         "the plan did not complete within {max_ticks} ticks (state {state}, last pre-arm refusal {prearm})"
     )]

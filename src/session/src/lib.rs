@@ -3,9 +3,11 @@
 //! and collects the per-point results. The binary and the simulation tests share it.
 
 mod error;
+pub mod realtime_runner;
 pub mod results;
 pub mod virtual_runner;
 
 pub use error::SessionError;
+pub use realtime_runner::{Lateness, RealtimeSpec, run_realtime};
 pub use results::{PointResult, Results};
 pub use virtual_runner::{Outcome, RunSpec, TickObserver, predictor_for, run_virtual};

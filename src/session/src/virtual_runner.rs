@@ -47,9 +47,9 @@ pub struct RunSpec<'a> {
 /// Sees every tick (record and event) as the loop produces it: the simulation tests' checkers.
 pub type TickObserver<'a> = &'a mut dyn FnMut(&TickRecord, Option<&Event>);
 
-const DBC: &str = include_str!("../../../firmware-interfaces/gustrig.dbc");
+pub(crate) const DBC: &str = include_str!("../../../firmware-interfaces/gustrig.dbc");
 
-fn frame_json(time_ns: u64, f: &RawFrame) -> Vec<u8> {
+pub(crate) fn frame_json(time_ns: u64, f: &RawFrame) -> Vec<u8> {
     let hex: String = f.data().iter().map(|b| format!("{b:02X}")).collect();
     format!(
         "{{\"time_ns\":{time_ns},\"id\":{},\"dlc\":{},\"data\":\"{hex}\"}}",
@@ -60,13 +60,13 @@ fn frame_json(time_ns: u64, f: &RawFrame) -> Vec<u8> {
 }
 
 /// Messages of the current tick, sent to the logger as one batch.
-type Batch = Vec<(Topic, u64, Vec<u8>)>;
+pub(crate) type Batch = Vec<(Topic, u64, Vec<u8>)>;
 
-fn log(b: &mut Batch, topic: Topic, t: u64, data: Vec<u8>) {
+pub(crate) fn log(b: &mut Batch, topic: Topic, t: u64, data: Vec<u8>) {
     b.push((topic, t, data));
 }
 
-fn flush_batch(h: &LoggerHandle, b: &mut Batch) {
+pub(crate) fn flush_batch(h: &LoggerHandle, b: &mut Batch) {
     if !b.is_empty() {
         h.log_blocking(LogItem::Batch(std::mem::take(b)));
     }

@@ -161,6 +161,10 @@ pub trait CanBackend {
     /// return `Ok(None)`; unconfigured or failed ones return an error.
     fn try_recv(&mut self) -> Result<Option<TimestampedFrame>, CanError>;
     fn poll_events(&mut self) -> Option<BusEvent>;
+
+    /// Tells a backend whose timestamps come from the caller's clock what time it is
+    /// (the iceoryx2 bus); backends with their own clock ignore it.
+    fn advance_clock(&mut self, _now_ns: u64) {}
     fn bus_state(&self) -> BusState;
     /// Brings a bus-off controller back. Never called automatically: the
     /// operator or the supervisor decides.

@@ -221,6 +221,10 @@ impl IpcBus {
 }
 
 impl CanBackend for IpcBus {
+    fn advance_clock(&mut self, now_ns: u64) {
+        self.advance_to(now_ns);
+    }
+
     fn name(&self) -> &str {
         &self.bus
     }

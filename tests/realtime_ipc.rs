@@ -1,0 +1,149 @@
+//! End-to-end on the real clock: `gustrig run --backend sim-ipc` drives a `gustrig sim-rig`
+//! process over iceoryx2, and a `kill -9` mid-plan leaves a recoverable session. Timing on
+//! this machine is noisy, so a timing trip (missed heartbeats under load) is an accepted
+//! outcome; what is asserted is the plumbing, the exit codes and the log.
+
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+mod common;
+use common::{gustrig, scratch};
+
+fn spawn(args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_gustrig"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn gustrig")
+}
+
+fn wait_for_rig(bus: &str) {
+    let t0 = Instant::now();
+    while gustrig_rig::can::ipc_bus::RigPresence::check(bus).is_err() {
+        assert!(t0.elapsed() < Duration::from_secs(30), "no rig on {bus}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn ticks_in(path: &std::path::Path) -> (u64, u64) {
+    let o = gustrig(&["mcap", "info", path.to_str().expect("utf8"), "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let ch = v["channels"]
+        .as_array()
+        .expect("channels")
+        .iter()
+        .find(|c| c["topic"] == "/controller/tick")
+        .cloned()
+        .unwrap_or_default();
+    let n = ch["messages"].as_u64().unwrap_or(0);
+    let span = ch["last_log_time_ns"].as_u64().unwrap_or(0)
+        - ch["first_log_time_ns"].as_u64().unwrap_or(0);
+    (n, span)
+}
+
+const PLAN: &str = "[plan]\nname = \"rt\"\nairspeed_tolerance_mps = 0.6\n[[point]]\nkind = \"harmonic\"\nairspeed_mps = 18.5\nfrequencies_hz = [12.5]\nsettle_s = 1.0\nrecord_s = DUR\n";
+
+const TIMING_TRIPS: [&str; 5] = [
+    "heartbeat",
+    "drive reports a fault",
+    "stale",
+    "overruns",
+    "acknowledge",
+];
+
+#[test]
+fn real_clock_run_against_a_rig_process() {
+    let dir = scratch("rt");
+    let bus = format!("rt-{}", std::process::id());
+    let mut rig = spawn(&["sim-rig", "--bus", &bus, "--duration-s", "30"]);
+    wait_for_rig(&bus);
+    let plan = dir.join("plan.toml");
+    std::fs::write(&plan, PLAN.replace("DUR", "2.0")).expect("plan");
+    let out = dir.join("rt.mcap");
+    let o = gustrig(&[
+        "run",
+        "--plan",
+        plan.to_str().expect("utf8"),
+        "--backend",
+        "sim-ipc",
+        "--bus",
+        &bus,
+        "--clock",
+        "real",
+        "--no-flutter-check",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    match o.status.code() {
+        Some(0) => assert!(stdout.contains("tick lateness p50"), "{stdout}"),
+        Some(3) => assert!(
+            TIMING_TRIPS.iter().any(|t| err.contains(t)),
+            "unexpected trip: {err}"
+        ),
+        c => panic!("exit {c:?}: {err}"),
+    }
+    let (n, span) = ticks_in(&out);
+    assert!(n > 10, "{n} ticks logged");
+    assert_eq!(
+        span,
+        (n - 1) * 3_906_250,
+        "ticks are contiguous on the 256 Hz grid"
+    );
+    let _ = Command::new("kill")
+        .args(["-INT", &rig.id().to_string()])
+        .status();
+    let _ = rig.wait();
+}
+
+#[test]
+fn kill_9_mid_plan_leaves_a_recoverable_session() {
+    let dir = scratch("kill9");
+    let bus = format!("k9-{}", std::process::id());
+    let mut rig = spawn(&["sim-rig", "--bus", &bus, "--duration-s", "60"]);
+    wait_for_rig(&bus);
+    let plan = dir.join("plan.toml");
+    std::fs::write(&plan, PLAN.replace("DUR", "30.0")).expect("plan");
+    let out = dir.join("killed.mcap");
+    let mut run = spawn(&[
+        "run",
+        "--plan",
+        plan.to_str().expect("utf8"),
+        "--backend",
+        "sim-ipc",
+        "--bus",
+        &bus,
+        "--clock",
+        "real",
+        "--no-flutter-check",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    std::thread::sleep(Duration::from_secs(4));
+    let _ = run.kill(); // SIGKILL: no finish(), no summary, a torn last chunk
+    let _ = run.wait();
+    let fixed = dir.join("fixed.mcap");
+    let o = gustrig(&[
+        "recover",
+        out.to_str().expect("utf8"),
+        "-o",
+        fixed.to_str().expect("utf8"),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        matches!(o.status.code(), Some(0) | Some(3)),
+        "recover: {err}"
+    );
+    let (n, span) = ticks_in(&fixed);
+    // Chunks close every second of log time, so all but about the last second survives.
+    assert!(n > 128, "only {n} ticks recovered");
+    assert_eq!(span, (n - 1) * 3_906_250, "recovered ticks are contiguous");
+    let _ = Command::new("kill")
+        .args(["-INT", &rig.id().to_string()])
+        .status();
+    let _ = rig.wait();
+}
