@@ -136,6 +136,7 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         rx.entry(t.div_ceil(TICK_NS)).or_default().push(f);
     }
     let mut ops: BTreeMap<u64, OperatorCommand> = BTreeMap::new();
+    let mut overruns: std::collections::BTreeSet<u64> = std::collections::BTreeSet::new();
     let mut bus_events: BTreeMap<u64, Vec<BusEvent>> = BTreeMap::new();
     for (_, data) in s.topic(Topic::Event.name()) {
         let Ok(v) = serde_json::from_slice::<Value>(data) else {
@@ -144,6 +145,9 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         let Some(tick) = v.get("tick").and_then(Value::as_u64) else {
             continue;
         };
+        if v.get("overrun").and_then(Value::as_bool) == Some(true) {
+            overruns.insert(tick);
+        }
         if let Some(o) = v.get("operator").and_then(Value::as_str) {
             ops.insert(tick, operator(o));
         }
@@ -155,7 +159,16 @@ pub fn run(a: ReplayArgs) -> CmdResult {
             bus_events.entry(tick).or_default().push(e);
         }
     }
-    let logged_pred = s.topic(Topic::Prediction.name());
+    // Predictions by tick: a real-clock run may have dropped some (flagged, not waited for).
+    let mut logged_pred: BTreeMap<u64, &Vec<u8>> = BTreeMap::new();
+    for (_, d) in s.topic(Topic::Prediction.name()) {
+        if let Some(t) = serde_json::from_slice::<Value>(d)
+            .ok()
+            .and_then(|v| v.get("tick").and_then(Value::as_u64))
+        {
+            logged_pred.insert(t, d);
+        }
+    }
 
     let mut controller = Controller::new(&plan, limits);
     let mut predictor = gustrig_session::predictor_for(&cfg, &plan).map_err(bad_input)?;
@@ -194,7 +207,7 @@ pub fn run(a: ReplayArgs) -> CmdResult {
             frames: rx.get(&k).unwrap_or(&empty),
             bus_events: bus_events.get(&k).map(Vec::as_slice).unwrap_or(&[]),
             operator: ops.get(&k).copied().unwrap_or_default(),
-            overrun: false,
+            overrun: overruns.contains(&k),
             logger_failed: false,
         });
         let rec_json = serde_json::to_vec(&out.record).map_err(runtime)?;
@@ -212,8 +225,8 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         let pred = predictor.on_tick(&out.record).map_err(runtime)?;
         let pred_json = serde_json::to_vec(&pred).map_err(runtime)?;
         if a.verify {
-            let logged_p = logged_pred.get(i).map(|p| &p.1);
-            if logged_p != Some(&pred_json) {
+            let logged_p = logged_pred.get(&k).copied();
+            if logged_p.is_some_and(|p| *p != pred_json) {
                 let x = logged_p
                     .and_then(|p| serde_json::from_slice(p).ok())
                     .unwrap_or(Value::Null);
@@ -226,8 +239,8 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         }
         if out.record.recording {
             let old: Option<Value> = logged_pred
-                .get(i)
-                .and_then(|p| serde_json::from_slice(&p.1).ok());
+                .get(&k)
+                .and_then(|p| serde_json::from_slice(p).ok());
             let acc = rms.entry(out.record.segment).or_insert([[0.0; 3]; 5]);
             *n_rec.entry(out.record.segment).or_default() += 1;
             for c in 0..5 {

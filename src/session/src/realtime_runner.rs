@@ -90,9 +90,15 @@ struct LoopItem {
     now_ns: u64,
     rx: [(u64, Option<RawFrame>); MAX_RX],
     tx: [Option<RawFrame>; 4],
+    /// Replay feeds these back: the operator command and the bus events of this tick.
+    operator: OperatorCommand,
+    bus_events: [Option<gustrig_rig::BusEvent>; 4],
+    overrun: bool,
 }
 
-const MAX_RX: usize = 32;
+/// Frames per tick the loop consumes (normal traffic is 4–6); the rest wait for the next tick,
+/// so what the step saw and what the log holds are always the same frames.
+const MAX_RX: usize = 64;
 
 /// Runs the plan against `backend` in real time until it completes, trips or `stop` is set
 /// (Ctrl-C: an operator abort that stops the excitation, never a kill).
@@ -147,7 +153,9 @@ pub fn run_realtime(
                 let mut batch = Vec::with_capacity(12);
                 for (t, f) in &item.rx {
                     if let Some(f) = f {
-                        batch.push((Topic::CanRx, *t, frame_json(*t, f)));
+                        // log_time is the tick that consumed the frame (replay feeds it to
+                        // that tick); the payload keeps the arrival time.
+                        batch.push((Topic::CanRx, rec.time_ns, frame_json(*t, f)));
                     }
                 }
                 for f in item.tx.iter().flatten() {
@@ -155,6 +163,18 @@ pub fn run_realtime(
                 }
                 if let Ok(d) = serde_json::to_vec(&rec) {
                     batch.push((Topic::Tick, rec.time_ns, d));
+                }
+                if item.overrun {
+                    let v = serde_json::json!({"tick": rec.tick, "overrun": true});
+                    batch.push((Topic::Event, rec.time_ns, v.to_string().into_bytes()));
+                }
+                if item.operator != OperatorCommand::None {
+                    let v = serde_json::json!({"tick": rec.tick, "operator": format!("{:?}", item.operator)});
+                    batch.push((Topic::Event, rec.time_ns, v.to_string().into_bytes()));
+                }
+                for e in item.bus_events.iter().flatten() {
+                    let v = serde_json::json!({"tick": rec.tick, "bus_event": format!("{e:?}")});
+                    batch.push((Topic::Event, rec.time_ns, v.to_string().into_bytes()));
                 }
                 if let Some(e) = ev
                     && let Ok(mut v) = serde_json::to_value(e)
@@ -236,14 +256,13 @@ pub fn run_realtime(
         frames.clear();
         let mut rx = [(0u64, None); MAX_RX];
         let mut n_rx = 0;
-        while let Ok(Some(f)) = backend.try_recv() {
-            if n_rx < MAX_RX {
-                rx[n_rx] = (f.timestamp_ns, Some(f.frame));
-                n_rx += 1;
-            }
-            if frames.len() < frames.capacity() {
-                frames.push(f.frame);
-            }
+        while n_rx < MAX_RX {
+            let Ok(Some(f)) = backend.try_recv() else {
+                break;
+            };
+            rx[n_rx] = (f.timestamp_ns, Some(f.frame));
+            n_rx += 1;
+            frames.push(f.frame);
         }
         events.clear();
         while let Some(e) = backend.poll_events() {
@@ -260,18 +279,24 @@ pub fn run_realtime(
                 _ => OperatorCommand::None,
             }
         };
+        let logger_failed = h.failed() || predictions_dropped > 0;
         let outputs = controller.step(&TickInputs {
             frames: &frames,
             bus_events: &events,
             operator,
             overrun: overrun_pending,
-            logger_failed: h.failed() || predictions_dropped > 0,
+            logger_failed,
         });
+        let overrun = overrun_pending;
         overrun_pending = false;
         for f in outputs.tx.iter().flatten() {
             // A send failure is the backend's state (bus-off, inactive): the supervisor sees
             // it through the bus events and the missing acknowledgements.
             let _ = backend.send(f);
+        }
+        let mut bus_events = [None; 4];
+        for (slot, e) in bus_events.iter_mut().zip(&events) {
+            *slot = Some(*e);
         }
         let item = LoopItem {
             rec: outputs.record,
@@ -279,6 +304,9 @@ pub fn run_realtime(
             now_ns,
             rx,
             tx: outputs.tx,
+            operator,
+            bus_events,
+            overrun,
         };
         match ptx.try_send(item) {
             Ok(()) => {}
