@@ -73,6 +73,11 @@ fn every_fault_trips_its_interlock() {
             &["stale", "heartbeat of node 0x10"],
         ),
         (
+            "flutter-onset",
+            "[[fault]]\nat_s = 12.0\nkind = \"flutter-onset\"\nmagnitude = 10.0\n",
+            &["tip acceleration"],
+        ),
+        (
             "tunnel-surge",
             "[[fault]]\nat_s = 12.0\nkind = \"tunnel-surge\"\nmagnitude = 20.0\n",
             &["flutter speed"],

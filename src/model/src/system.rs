@@ -72,6 +72,9 @@ struct Core {
     damping: Vec<f64>,
     aero_on: bool,
     munk_volume_m3: f64,
+    /// Extra diagonal modal damping (N s per unit modal velocity), zero unless a caller
+    /// (the virtual rig's flutter-onset fault) sets it.
+    extra_damping: Vec<f64>,
 }
 
 /// Scratch buffers so that evaluating the right-hand side never allocates.
@@ -209,6 +212,22 @@ impl Model {
         self.core.gust_tip = tip;
         self.gust = gust;
         self.scratch.gust_cache.0 = f64::NAN;
+        self.scratch.k0_current = false;
+        Ok(())
+    }
+
+    /// Adds a diagonal damping term to each generalized coordinate (negative values
+    /// destabilise: the virtual rig drives a mode through zero damping to rehearse flutter
+    /// onset). Allocation-free, so it can change every step.
+    pub fn set_extra_damping(&mut self, c: &[f64]) -> Result<(), ModelError> {
+        if c.len() != self.core.n || c.iter().any(|v| !v.is_finite()) {
+            return Err(ModelError::Gust(format!(
+                "extra damping needs {} finite entries, got {}",
+                self.core.n,
+                c.len()
+            )));
+        }
+        self.core.extra_damping.copy_from_slice(c);
         self.scratch.k0_current = false;
         Ok(())
     }
@@ -591,6 +610,7 @@ fn build_core(p: &ModelParams, s: &Structure, gust: &GustInput) -> Result<Core, 
         damping: flat(&s.damping),
         aero_on,
         munk_volume_m3,
+        extra_damping: vec![0.0; n],
     })
 }
 
@@ -774,7 +794,7 @@ fn rhs(
     for (r, nl) in scratch.nl.iter_mut().enumerate() {
         let kr = &c.stiffness[r * n..(r + 1) * n];
         let cr = &c.damping[r * n..(r + 1) * n];
-        *nl = force[r] - *nl - dot(kr, q) - dot(cr, qd);
+        *nl = force[r] - *nl - dot(kr, q) - dot(cr, qd) - c.extra_damping[r] * qd[r];
     }
     for (r, qdd) in scratch.qddot.iter_mut().enumerate() {
         *qdd = dot(&c.minv[r * n..(r + 1) * n], &scratch.nl);

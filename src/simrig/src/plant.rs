@@ -27,6 +27,9 @@ pub(crate) struct Plant {
     torsion_index: Option<usize>,
     scratch: Vec<f64>,
     pub truth: Truth,
+    /// The truth model diverged (the wing "broke"): the sensors read beyond full scale from
+    /// then on, which is what a controller would see on the tunnel.
+    broken: bool,
 }
 
 impl Plant {
@@ -60,6 +63,7 @@ impl Plant {
         let outputs = model.outputs();
         Ok(Self {
             scratch: vec![0.0; model.state_len()],
+            broken: false,
             model,
             calibration,
             theta0_rad,
@@ -93,6 +97,27 @@ impl Plant {
         a1 * gust_phase_rad.sin() + a2 * (2.0 * gust_phase_rad).sin()
     }
 
+    /// Drives the flap-3 / torsion pair (the paper's flutter mechanism) toward and through
+    /// zero damping: c_i = -rate * M_ii on both coordinates, inside the equations of motion,
+    /// so the coupled mode grows at its own frequency and shows at the tip accelerometer.
+    fn apply_negative_damping(&mut self, rate_per_s: f64) -> Result<(), SimError> {
+        let n = self.model.n_modes();
+        self.scratch[..n].iter_mut().for_each(|v| *v = 0.0);
+        if rate_per_s > 0.0 {
+            let s = self.model.structure();
+            let mut targets = [None, self.torsion_index];
+            if s.n_flap >= 3 {
+                targets[0] = Some(s.n_lag + 2);
+            }
+            for i in targets.into_iter().flatten() {
+                self.scratch[i] = -rate_per_s * s.mass[(i, i)];
+            }
+        }
+        let c = &self.scratch[..n];
+        self.model.set_extra_damping(c)?;
+        Ok(())
+    }
+
     /// One step of dt. `gust_end_rad` is the gust at the end of the step;
     /// the model interpolates linearly across it. `negative_damping` (1/s)
     /// feeds back the torsion modal velocity (flutter-onset).
@@ -102,6 +127,9 @@ impl Plant {
         gust_end_rad: f64,
         negative_damping: f64,
     ) -> Result<(), SimError> {
+        if self.broken {
+            return Ok(());
+        }
         let t_end = self.model.time_s() + self.model.dt_s();
         if let GustSignal::Sampled(s) = &mut self.model.gust_mut().signal {
             s.push(t_end, gust_end_rad)?;
@@ -110,17 +138,25 @@ impl Plant {
             airspeed_mps,
             theta0_rad: self.theta0_rad,
         })?;
-        self.model.step()?;
-        if negative_damping > 0.0
-            && let Some(i) = self.torsion_index
-        {
-            // The model's damping matrix is private: add the destabilising
-            // term as an impulse on the modal velocity after the step,
-            // d(q_dot)/dt += c q_dot, first-order accurate in dt.
-            let n = self.model.n_modes();
-            self.scratch.copy_from_slice(self.model.state());
-            self.scratch[n + i] *= 1.0 + negative_damping * self.model.dt_s();
-            self.model.set_state(&self.scratch)?;
+        self.apply_negative_damping(negative_damping)?;
+        if let Err(e) = self.model.step() {
+            if matches!(e, gustrig_model::ModelError::Diverged { .. }) {
+                self.broken = true;
+                let big = 1.0e6;
+                self.truth.outputs = SensorOutputs {
+                    root_displacement_m: big,
+                    midspan_flap_accel_mps2: big,
+                    tip_flap_accel_mps2: big,
+                    tip_lag_accel_mps2: big,
+                    tip_twist_rad: big,
+                    body_flap_accel_mps2: big,
+                    twist_accel_estimate_radps2: big,
+                    tip_flap_m: big,
+                    tip_lag_m: big,
+                };
+                return Ok(());
+            }
+            return Err(e.into());
         }
         self.truth = Truth {
             outputs: self.model.outputs(),
