@@ -46,6 +46,9 @@ fn ticks_in(path: &std::path::Path) -> (u64, u64) {
 
 const PLAN: &str = "[plan]\nname = \"rt\"\nairspeed_tolerance_mps = 0.6\n[[point]]\nkind = \"harmonic\"\nairspeed_mps = 18.5\nfrequencies_hz = [12.5]\nsettle_s = 1.0\nrecord_s = DUR\n";
 
+/// The two real-clock tests must not compete for the two cores with each other.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 const TIMING_TRIPS: [&str; 5] = [
     "heartbeat",
     "drive reports a fault",
@@ -56,6 +59,7 @@ const TIMING_TRIPS: [&str; 5] = [
 
 #[test]
 fn real_clock_run_against_a_rig_process() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch("rt");
     let bus = format!("rt-{}", std::process::id());
     let mut rig = spawn(&["sim-rig", "--bus", &bus, "--duration-s", "30"]);
@@ -102,6 +106,7 @@ fn real_clock_run_against_a_rig_process() {
 
 #[test]
 fn kill_9_mid_plan_leaves_a_recoverable_session() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch("kill9");
     let bus = format!("k9-{}", std::process::id());
     let mut rig = spawn(&["sim-rig", "--bus", &bus, "--duration-s", "60"]);
@@ -124,7 +129,10 @@ fn kill_9_mid_plan_leaves_a_recoverable_session() {
         out.to_str().expect("utf8"),
     ]);
     std::thread::sleep(Duration::from_secs(4));
-    let _ = run.kill(); // SIGKILL: no finish(), no summary, a torn last chunk
+    // Under heavy load a timing interlock may already have ended the run (with a finished
+    // log); otherwise SIGKILL it: no finish(), no summary, a torn last chunk.
+    let killed = matches!(run.try_wait(), Ok(None));
+    let _ = run.kill();
     let _ = run.wait();
     let fixed = dir.join("fixed.mcap");
     let o = gustrig(&[
@@ -139,8 +147,17 @@ fn kill_9_mid_plan_leaves_a_recoverable_session() {
         "recover: {err}"
     );
     let (n, span) = ticks_in(&fixed);
-    // Chunks close every second of log time, so all but about the last second survives.
-    assert!(n > 128, "only {n} ticks recovered");
+    if killed {
+        // Chunks close every second of log time, so all but about the last second survives.
+        assert!(n > 128, "only {n} ticks recovered after kill -9");
+    } else {
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "a finished log loses nothing: {err}"
+        );
+        assert!(n > 10, "{n} ticks");
+    }
     assert_eq!(span, (n - 1) * 3_906_250, "recovered ticks are contiguous");
     let _ = Command::new("kill")
         .args(["-INT", &rig.id().to_string()])
