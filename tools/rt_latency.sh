@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# Real-clock loop lateness beside cyclictest at the same interval and priority, run at the
+# same time, so the loop is judged against what the platform can do (a loop far worse than
+# cyclictest has a bug; one that matches it is limited by the machine).
+#
+# Usage: tools/rt_latency.sh [SECONDS] [PRIORITY]      (root, for SCHED_FIFO and mlockall)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+secs=${1:-20}
+prio=${2:-80}
+command -v cyclictest >/dev/null || {
+    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq rt-tests >/dev/null
+}
+cargo build --release -q
+bin=target/release/gustrig
+tmp=$(mktemp -d)
+bus="rtlat-$$"
+cat > "$tmp/plan.toml" <<PLAN
+[plan]
+name = "rt-latency"
+airspeed_tolerance_mps = 0.6
+[[point]]
+kind = "harmonic"
+airspeed_mps = 18.5
+frequencies_hz = [12.5]
+settle_s = 1.0
+record_s = $secs
+PLAN
+"$bin" sim-rig --bus "$bus" --duration-s $((secs + 15)) 2>"$tmp/rig.err" &
+rig=$!
+sleep 2
+cyclictest -m -p "$prio" -i 3906 -D "$((secs + 3))" -q > "$tmp/cyclic.txt" 2>&1 &
+cyc=$!
+set +e
+chrt -f "$prio" "$bin" run --plan "$tmp/plan.toml" --backend sim-ipc --bus "$bus" --clock real \
+    --no-flutter-check --out "$tmp/rt.mcap" > "$tmp/run.txt" 2>&1
+code=$?
+set -e
+wait "$cyc" || true
+kill -INT "$rig" 2>/dev/null || true
+wait "$rig" 2>/dev/null || true
+echo "gustrig loop (SCHED_FIFO $prio via chrt, exit $code):"
+grep -E "tick lateness|interlock" "$tmp/run.txt" || cat "$tmp/run.txt"
+echo "cyclictest -m -p$prio -i3906 over the same period:"
+tail -n 3 "$tmp/cyclic.txt"
+rm -rf "$tmp"
