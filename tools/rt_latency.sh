@@ -40,7 +40,7 @@ wait "$cyc" || true
 kill -INT "$rig" 2>/dev/null || true
 wait "$rig" 2>/dev/null || true
 echo "gustrig loop (SCHED_FIFO $prio via chrt, exit $code):"
-grep -E "tick lateness|interlock" "$tmp/run.txt" || cat "$tmp/run.txt"
+grep -E "tick lateness|interlock|CPU" "$tmp/run.txt" || cat "$tmp/run.txt"
 echo "cyclictest -m -p$prio -i3906 over the same period:"
 tail -n 3 "$tmp/cyclic.txt"
 rm -rf "$tmp"

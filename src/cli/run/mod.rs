@@ -159,6 +159,9 @@ fn run_real(a: &RunArgs, cfg: &RigConfig, plan: &TestPlan) -> CmdResult {
         .context("real-time run")
         .map_err(runtime)?;
     println!("{}", outcome.table);
+    if let Some(cpu) = late.loop_cpu_percent {
+        println!("control loop thread CPU: {cpu:.2} % of one core");
+    }
     println!(
         "session: {} ({} ticks, {:.2} s wall); tick lateness p50 {:.3} ms, p99 {:.3} ms, p99.9 {:.3} ms, max {:.3} ms; {} overruns, {} missed periods",
         a.out.display(),

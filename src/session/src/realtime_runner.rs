@@ -42,6 +42,8 @@ pub struct Lateness {
     pub max_ns: u64,
     pub overruns: u64,
     pub missed_periods: u64,
+    /// CPU used by the loop thread as a share of one core over the run.
+    pub loop_cpu_percent: Option<f64>,
 }
 
 const LATE_BINS: usize = 10_000;
@@ -55,6 +57,7 @@ impl Default for Lateness {
             max_ns: 0,
             overruns: 0,
             missed_periods: 0,
+            loop_cpu_percent: None,
         }
     }
 }
@@ -99,6 +102,19 @@ struct LoopItem {
 /// Frames per tick the loop consumes (normal traffic is 4–6); the rest wait for the next tick,
 /// so what the step saw and what the log holds are always the same frames.
 const MAX_RX: usize = 64;
+
+/// CPU time (user + system) the calling thread has used, from /proc (Linux); None elsewhere.
+/// Read only at the start and end of a run, never inside the loop.
+fn thread_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are the 12th and 13th.
+    let rest = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    // USER_HZ is 100 on every Linux configuration we run on.
+    Some((utime + stime) / 100.0)
+}
 
 /// Runs the plan against `backend` in real time until it completes, trips or `stop` is set
 /// (Ctrl-C: an operator abort that stops the excitation, never a kill).
@@ -227,6 +243,7 @@ pub fn run_realtime(
     let mut late = Lateness::default();
     let mut predictions_dropped = 0u64;
     let period = Duration::from_nanos(TICK_NS);
+    let cpu_start = thread_cpu_s();
     let start = Instant::now();
     let mut slot = 0u64; // deadline index on the 256 Hz grid
     let mut tick = 0u64;
@@ -331,6 +348,10 @@ pub fn run_realtime(
                 prearm: String::new(),
             });
         }
+    }
+    let loop_wall_s = start.elapsed().as_secs_f64();
+    if let (Some(a), Some(b)) = (cpu_start, thread_cpu_s()) {
+        late.loop_cpu_percent = Some(100.0 * (b - a) / loop_wall_s.max(1e-9));
     }
     drop(ptx);
     let results = pthread
