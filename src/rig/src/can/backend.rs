@@ -194,6 +194,16 @@ pub struct EventQueue {
 }
 
 impl EventQueue {
+    /// The one check every backend makes before a send: active, and not bus-off (a failed or
+    /// inactive backend must refuse motor commands).
+    pub fn require_sendable(&self, state: BackendState) -> Result<(), CanError> {
+        state.require_active()?;
+        if self.bus_state() == BusState::BusOff {
+            return Err(CanError::BusOff);
+        }
+        Ok(())
+    }
+
     #[must_use]
     pub fn new() -> Self {
         Self::default()

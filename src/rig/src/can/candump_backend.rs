@@ -128,10 +128,7 @@ impl CanBackend for CandumpPlayback {
     }
 
     fn send(&mut self, frame: &RawFrame) -> Result<(), CanError> {
-        self.state.require_active()?;
-        if self.events.bus_state() == BusState::BusOff {
-            return Err(CanError::BusOff);
-        }
+        self.events.require_sendable(self.state)?;
         self.sent.push(TimestampedFrame {
             frame: *frame,
             timestamp_ns: self.now_ns,

@@ -255,10 +255,7 @@ impl CanBackend for IpcBus {
     }
 
     fn send(&mut self, frame: &RawFrame) -> Result<(), CanError> {
-        self.state.require_active()?;
-        if self.events.bus_state() == BusState::BusOff {
-            return Err(CanError::BusOff);
-        }
+        self.events.require_sendable(self.state)?;
         let Some(ports) = &self.ports else {
             return Err(CanError::NotActive { state: self.state });
         };

@@ -246,10 +246,7 @@ impl CanBackend for SocketCanBackend {
     }
 
     fn send(&mut self, frame: &RawFrame) -> Result<(), CanError> {
-        self.state.require_active()?;
-        if self.events.bus_state() == BusState::BusOff {
-            return Err(CanError::BusOff);
-        }
+        self.events.require_sendable(self.state)?;
         let Some(socket) = &self.socket else {
             return Err(CanError::NotActive { state: self.state });
         };

@@ -174,10 +174,7 @@ impl Inner {
 
     fn send(&mut self, sender: usize, frame: RawFrame) -> Result<(), CanError> {
         let port = &self.ports[sender];
-        port.state.require_active()?;
-        if port.events.bus_state() == BusState::BusOff {
-            return Err(CanError::BusOff);
-        }
+        port.events.require_sendable(port.state)?;
         let link = port.link.unwrap_or(self.config.link);
         // Always four draws per frame, so changing one probability does not
         // shift the random stream seen by the others.
