@@ -125,7 +125,7 @@ impl Model {
         check_flow(&flow)?;
         let structure = Structure::assemble(&params)?;
         let core = build_core(&params, &structure, &gust)?;
-        check_time_step(&params, &structure, &core)?;
+        check_time_step(&params, &structure)?;
         let n = structure.n();
         let nx = 2 * n + AERO_STATES * core.na;
         let scratch = Scratch {
@@ -615,8 +615,7 @@ fn build_core(p: &ModelParams, s: &Structure, gust: &GustInput) -> Result<Core, 
 }
 
 /// Rejects a dt at which RK4 would be unstable for the fastest structural mode.
-fn check_time_step(p: &ModelParams, s: &Structure, c: &Core) -> Result<(), ModelError> {
-    let _ = c;
+fn check_time_step(p: &ModelParams, s: &Structure) -> Result<(), ModelError> {
     let modes = normal_modes(&s.mass, &s.stiffness, &s.kinds)?;
     let fastest = modes.iter().map(|m| m.omega_rad_s).fold(0.0, f64::max);
     if fastest * p.dt_s > MAX_OMEGA_DT {

@@ -20,7 +20,7 @@ use gustrig_telemetry::{LogItem, Logger, SessionInfo, SessionWriter, Topic};
 
 use crate::error::SessionError;
 use crate::results::Results;
-use crate::virtual_runner::{DBC, Outcome, frame_json, predictor_for};
+use crate::virtual_runner::{Outcome, attach_session_files, frame_json, predictor_for};
 
 #[derive(Debug)]
 pub struct RealtimeSpec<'a> {
@@ -143,17 +143,7 @@ pub fn run_realtime(
     }
     let logger = Logger::spawn(SessionWriter::create(spec.out, &info)?, 1 << 14)?;
     let h = logger.handle();
-    for (name, media, data) in [
-        ("rig.toml", "application/toml", spec.rig_text),
-        ("plan.toml", "application/toml", spec.plan_text),
-        ("gustrig.dbc", "text/plain", DBC.as_bytes().to_vec()),
-    ] {
-        h.log_blocking(LogItem::Attachment {
-            name: name.into(),
-            media_type: media.into(),
-            data,
-        });
-    }
+    attach_session_files(&h, spec.rig_text, spec.plan_text);
 
     // Predictor thread: consumes records, logs predictions, accumulates the point results.
     let (ptx, prx) = sync_channel::<LoopItem>(1024);

@@ -49,6 +49,25 @@ pub type TickObserver<'a> = &'a mut dyn FnMut(&TickRecord, Option<&Event>);
 
 pub(crate) const DBC: &str = include_str!("../../../firmware-interfaces/gustrig.dbc");
 
+/// Extra rig time each segment may take beyond its nominal length (airspeed changes, settling)
+/// before the virtual run is declared stuck: 30 s.
+const SEGMENT_ALLOWANCE_TICKS: u64 = 30 * 256;
+
+/// The files that make a session self-describing: rig, plan and the CAN database.
+pub(crate) fn attach_session_files(h: &LoggerHandle, rig_text: Vec<u8>, plan_text: Vec<u8>) {
+    for (name, media, data) in [
+        ("rig.toml", "application/toml", rig_text),
+        ("plan.toml", "application/toml", plan_text),
+        ("gustrig.dbc", "text/plain", DBC.as_bytes().to_vec()),
+    ] {
+        h.log_blocking(LogItem::Attachment {
+            name: name.into(),
+            media_type: media.into(),
+            data,
+        });
+    }
+}
+
 pub(crate) fn frame_json(time_ns: u64, f: &RawFrame) -> Vec<u8> {
     let hex: String = f.data().iter().map(|b| format!("{b:02X}")).collect();
     format!(
@@ -171,17 +190,7 @@ pub fn run_virtual(
     let writer = SessionWriter::create(out, &info)?;
     let logger = Logger::spawn(writer, 8192)?;
     let h = logger.handle();
-    for (name, media, data) in [
-        ("rig.toml", "application/toml", rig_text),
-        ("plan.toml", "application/toml", plan_text),
-        ("gustrig.dbc", "text/plain", DBC.as_bytes().to_vec()),
-    ] {
-        h.log_blocking(LogItem::Attachment {
-            name: name.into(),
-            media_type: media.into(),
-            data,
-        });
-    }
+    attach_session_files(&h, rig_text, plan_text);
 
     let mut controller = Controller::new(plan, limits);
     let mut predictor = predictor_for(cfg, plan)?;
@@ -193,7 +202,7 @@ pub fn run_virtual(
     let mut last_prearm = None;
     // Nominal plan time plus generous room for airspeed waits and start-up.
     let max_ticks = ((plan.nominal_duration_s() + 120.0) * 256.0) as u64
-        + plan.segments.len() as u64 * limits_timeout(&controller);
+        + plan.segments.len() as u64 * SEGMENT_ALLOWANCE_TICKS;
     let mut trip = None;
     let mut tick = 0u64;
     let mut batch: Batch = Vec::with_capacity(64);
@@ -346,8 +355,4 @@ pub fn run_virtual(
         results,
         final_state: controller.state(),
     })
-}
-
-fn limits_timeout(_c: &Controller) -> u64 {
-    30 * 256
 }
