@@ -1,11 +1,14 @@
 //! The aeroelastic system: structure + ONERA strips + tip body + gust, as a first-order ODE
 //! integrated by fixed-step RK4 (spec §5). `step()` does no allocation and no I/O.
 //!
-//! State layout: [q (n), q_dot (n), per strip l: G~_L, G_L2, G_L2', G_M2, G_M2', G_D2, G_D2'].
+//! State layout: [q (n), q_dot (n), then the aerodynamic states by kind, each a row over the
+//! strips: G~_L, G_L2, G_L2', G_M2, G_M2', G_D2, G_D2' (entry 2n + kind * Na + strip).
 
 use nalgebra::DMatrix;
 
-use crate::aero::{Polar, stall_coefficients};
+mod rhs;
+use rhs::{Scratch, rhs};
+
 use crate::error::ModelError;
 use crate::gust::GustInput;
 use crate::modes::ModeKind;
@@ -68,31 +71,19 @@ struct Core {
     gust_tip: f64,
     /// Inverse of structural + apparent mass, row-major.
     minv: Vec<f64>,
-    stiffness: Vec<f64>,
-    damping: Vec<f64>,
+    /// [K C] row-major (n x 2n), so the restoring force is one dot product with [q; q_dot].
+    /// The damping diagonal includes the extra damping below.
+    kc: Vec<f64>,
+    /// Structural damping diagonal, kept so that the extra damping can be re-applied.
+    damping_diag: Vec<f64>,
     aero_on: bool,
     munk_volume_m3: f64,
+    /// The non-zero structural coupling terms as (lag, flap, torsion coordinate, kappa T_ijk),
+    /// so the right-hand side walks a short list instead of the index cube.
+    coupling: Vec<(usize, usize, usize, f64)>,
     /// Extra diagonal modal damping (N s per unit modal velocity), zero unless a caller
     /// (the virtual rig's flutter-onset fault) sets it.
     extra_damping: Vec<f64>,
-}
-
-/// Scratch buffers so that evaluating the right-hand side never allocates.
-#[derive(Debug, Clone)]
-struct Scratch {
-    k: [Vec<f64>; 4],
-    xt: Vec<f64>,
-    force: Vec<f64>,
-    nl: Vec<f64>,
-    qddot: Vec<f64>,
-    /// Per strip: lift deficit, moment deficit, drag deficit, tau, W0' without accelerations, U_r.
-    strip: Vec<[f64; 6]>,
-    /// Per-strip kinematics and loads: w_dot, v_dot, phi, phi_dot, f_w, f_v, m_ea.
-    kin: [Vec<f64>; 7],
-    /// (t, alpha_G0, rate) of the last gust evaluation.
-    gust_cache: (f64, f64, f64),
-    /// k[0] holds f(t, x) for the current state (set by `outputs`, cleared by any change).
-    k0_current: bool,
 }
 
 /// The nonlinear aeroelastic model of the wing.
@@ -128,17 +119,7 @@ impl Model {
         check_time_step(&params, &structure)?;
         let n = structure.n();
         let nx = 2 * n + AERO_STATES * core.na;
-        let scratch = Scratch {
-            k: [vec![0.0; nx], vec![0.0; nx], vec![0.0; nx], vec![0.0; nx]],
-            xt: vec![0.0; nx],
-            force: vec![0.0; n],
-            nl: vec![0.0; n],
-            qddot: vec![0.0; n],
-            strip: vec![[0.0; 6]; core.na],
-            kin: std::array::from_fn(|_| vec![0.0; core.na]),
-            gust_cache: (f64::NAN, 0.0, 0.0),
-            k0_current: false,
-        };
+        let scratch = Scratch::new(n, core.na);
         let m = Self {
             params,
             structure,
@@ -228,6 +209,10 @@ impl Model {
             )));
         }
         self.core.extra_damping.copy_from_slice(c);
+        let n = self.core.n;
+        for (r, e) in c.iter().enumerate() {
+            self.core.kc[r * 2 * n + n + r] = self.core.damping_diag[r] + e;
+        }
         self.scratch.k0_current = false;
         Ok(())
     }
@@ -281,7 +266,6 @@ impl Model {
         let t = self.time_s;
         let Self {
             core,
-            structure,
             gust,
             flow,
             x,
@@ -292,7 +276,7 @@ impl Model {
         let mut k = std::mem::take(&mut scratch.k);
         let mut xt = std::mem::take(&mut scratch.xt);
         let eval = |t: f64, x: &[f64], dx: &mut [f64], scratch: &mut Scratch| {
-            rhs(core, structure, params, gust, flow, t, x, dx, scratch)
+            rhs(core, params, gust, flow, t, x, dx, scratch)
         };
         let stage = |xt: &mut [f64], x: &[f64], k: &[f64], a: f64| {
             for ((o, xi), ki) in xt.iter_mut().zip(x).zip(k) {
@@ -332,6 +316,13 @@ impl Model {
 
     fn check_bounded(&self) -> Result<(), ModelError> {
         let n = self.core.n;
+        // Fast path: v * 0 is NaN exactly for a non-finite v, so one vectorisable sum tells
+        // whether any state is bad; the name is looked for only then.
+        let poison: f64 = self.x.iter().map(|v| v * 0.0).sum();
+        let amp = self.x[..n].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if poison == 0.0 && amp <= AMPLITUDE_BOUND {
+            return Ok(());
+        }
         for (i, &v) in self.x.iter().enumerate() {
             let bad = !v.is_finite() || (i < n && v.abs() > AMPLITUDE_BOUND);
             if bad {
@@ -369,7 +360,8 @@ impl Model {
                 "stall drag rate",
             ];
             let a = i - 2 * n;
-            format!("strip {} {}", a / AERO_STATES + 1, NAMES[a % AERO_STATES])
+            let na = self.core.na;
+            format!("strip {} {}", a % na + 1, NAMES[a / na])
         }
     }
 
@@ -377,7 +369,6 @@ impl Model {
     pub fn derivative(&mut self, dx: &mut [f64]) {
         let Self {
             core,
-            structure,
             gust,
             flow,
             x,
@@ -386,21 +377,20 @@ impl Model {
             time_s,
             ..
         } = self;
-        rhs(core, structure, params, gust, flow, *time_s, x, dx, scratch);
+        rhs(core, params, gust, flow, *time_s, x, dx, scratch);
     }
 
     /// Right-hand side at an arbitrary state and time (statics and linearisation).
     pub fn derivative_at(&mut self, t: f64, x: &[f64], dx: &mut [f64]) {
         let Self {
             core,
-            structure,
             gust,
             flow,
             scratch,
             params,
             ..
         } = self;
-        rhs(core, structure, params, gust, flow, t, x, dx, scratch);
+        rhs(core, params, gust, flow, t, x, dx, scratch);
     }
 
     /// Sensor readings at the current state. Accelerations need one right-hand-side
@@ -606,12 +596,38 @@ fn build_core(p: &ModelParams, s: &Structure, gust: &GustInput) -> Result<Core, 
         gust_w,
         gust_tip,
         minv: flat(&minv),
-        stiffness: flat(&s.stiffness),
-        damping: flat(&s.damping),
+        kc: (0..n * 2 * n)
+            .map(|i| {
+                let (r, c) = (i / (2 * n), i % (2 * n));
+                if c < n {
+                    s.stiffness[(r, c)]
+                } else {
+                    s.damping[(r, c - n)]
+                }
+            })
+            .collect(),
+        damping_diag: (0..n).map(|r| s.damping[(r, r)]).collect(),
         aero_on,
         munk_volume_m3,
         extra_damping: vec![0.0; n],
+        coupling: coupling_terms(s),
     })
+}
+
+fn coupling_terms(s: &Structure) -> Vec<(usize, usize, usize, f64)> {
+    let (nv, nw, nt) = (s.n_lag, s.n_flap, s.n_torsion);
+    let mut terms = Vec::new();
+    for i in 0..nv {
+        for j in 0..nw {
+            for k in 0..nt {
+                let t = s.coupling_n_m * s.t_ijk[(i * nw + j) * nt + k];
+                if t != 0.0 {
+                    terms.push((i, nv + j, nv + nw + k, t));
+                }
+            }
+        }
+    }
+    terms
 }
 
 /// Rejects a dt at which RK4 would be unstable for the fastest structural mode.
@@ -626,221 +642,4 @@ fn check_time_step(p: &ModelParams, s: &Structure) -> Result<(), ModelError> {
         });
     }
     Ok(())
-}
-
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-#[inline]
-fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi += a * xi;
-    }
-}
-
-/// sin and cos of the inflow angle. The angle is a few degrees on this rig, where a
-/// degree-5 Taylor series is exact to 1e-9 and several times cheaper than libm's sin_cos, which
-/// would otherwise be the largest cost of a strip evaluation.
-#[inline]
-fn small_sin_cos(x: f64) -> (f64, f64) {
-    if x.abs() < 0.1 {
-        let x2 = x * x;
-        (
-            x * (1.0 - x2 / 6.0 * (1.0 - x2 / 20.0)),
-            1.0 - x2 / 2.0 * (1.0 - x2 / 12.0 * (1.0 - x2 / 30.0)),
-        )
-    } else {
-        x.sin_cos()
-    }
-}
-
-/// dx/dt = f(t, x). Fills `scratch.qddot` and `scratch.force` as by-products.
-#[allow(clippy::too_many_arguments)]
-fn rhs(
-    c: &Core,
-    s: &Structure,
-    p: &ModelParams,
-    gust: &GustInput,
-    flow: &Flow,
-    t: f64,
-    x: &[f64],
-    dx: &mut [f64],
-    scratch: &mut Scratch,
-) {
-    let n = c.n;
-    let (nv, nw) = (c.nv, c.nw);
-    let (q, rest) = x.split_at(n);
-    let (qd, aero) = rest.split_at(n);
-    dx[..n].copy_from_slice(qd);
-    let force = &mut scratch.force;
-    force.iter_mut().for_each(|f| *f = 0.0);
-
-    let u = flow.airspeed_mps;
-    let aero_active = c.aero_on && u > MIN_AIRSPEED_MPS;
-    let o = &p.aero.onera;
-    let polar = Polar {
-        p: &p.aero.polar,
-        lift_slope_per_rad: o.lift_slope_per_rad,
-    };
-    let (b, chord, span, rho) = (c.semichord, c.chord, c.span, c.rho);
-    let flap = nv..nv + nw;
-    let tors = nv + nw..n;
-    if aero_active {
-        // RK4 evaluates the two midpoint stages at the same time: reuse the gust there.
-        let (ag0, ag0_rate) = if scratch.gust_cache.0 == t {
-            (scratch.gust_cache.1, scratch.gust_cache.2)
-        } else {
-            let (a, r) = gust.eval(t);
-            scratch.gust_cache = (t, a, r);
-            (a, r)
-        };
-        let theta0 = flow.theta0_rad;
-        let half_rho_c = 0.5 * rho * chord;
-        let ws = c.strip_weight;
-        let inv_u = 1.0 / u;
-        let inv_b = 1.0 / b;
-        let na = c.na;
-        let [k_wdot, k_vdot, k_phi, k_phidot, k_fw, k_fv, k_mea] = &mut scratch.kin;
-        for v in [&mut *k_wdot, &mut *k_vdot, &mut *k_phi, &mut *k_phidot] {
-            v.iter_mut().for_each(|x| *x = 0.0);
-        }
-        for j in 0..n {
-            let col = &c.strip_cols[j * na..(j + 1) * na];
-            let (qj, qdj) = (q[j], qd[j]);
-            if j < nv {
-                axpy(k_vdot, span * qdj, col);
-            } else if j < nv + nw {
-                axpy(k_wdot, span * qdj, col);
-            } else {
-                axpy(k_phi, qj, col);
-                axpy(k_phidot, qdj, col);
-            }
-        }
-        for l in 0..na {
-            let (wdot, vdot, phi, phidot) = (k_wdot[l], k_vdot[l], k_phi[l], k_phidot[l]);
-            let ur = if p.aero.lag_velocity_in_airspeed {
-                (u + vdot).max(0.1 * u)
-            } else {
-                u
-            };
-            let ag = c.gust_w[l] * ag0;
-            let agr = c.gust_w[l] * ag0_rate;
-            let theta = theta0 + phi;
-            let w0 = ur * (theta + ag) - wdot - 0.5 * b * phidot;
-            let w1 = b * phidot;
-            let inv_ur = 1.0 / ur;
-            let alpha = w0 * inv_ur;
-            let def = polar.deficits(alpha);
-            let a = &aero[l * AERO_STATES..(l + 1) * AERO_STATES];
-            let circ_drive = o.lift_slope_per_rad * w0 + o.sigma_l * w1;
-            let gl1 = a[0] + o.alpha_l * circ_drive;
-            let w0dot_na = ur * (phidot + agr);
-            let lift = half_rho_c * (ur * (gl1 + a[1]) + o.s_l * b * w0dot_na);
-            let mc4 = half_rho_c
-                * chord
-                * (ur * ur * p.aero.polar.cm0
-                    + ur * a[3]
-                    + o.sigma_m_prime * b * w0dot_na
-                    + o.sigma_m * ur * w1);
-            let mea = mc4 + 0.25 * chord * lift;
-            let drag = half_rho_c * (ur * ur * p.aero.polar.cd0 + ur * a[5]);
-            let (fw, fv) = if p.aero.lift_tilt {
-                let phi_in = theta0 + ag - wdot * inv_u;
-                let (sn, cs) = small_sin_cos(phi_in);
-                (lift * cs + drag * sn, lift * sn - drag * cs)
-            } else {
-                (lift, -drag)
-            };
-            k_fw[l] = fw;
-            k_fv[l] = fv;
-            k_mea[l] = mea;
-            let tau = b * inv_ur;
-            dx[2 * n + l * AERO_STATES] =
-                o.lambda_l * ur * inv_b * ((1.0 - o.alpha_l) * circ_drive - a[0]);
-            scratch.strip[l] = [def.lift, def.moment, def.drag, tau, w0dot_na, ur];
-        }
-        let gw = span * span * ws;
-        for (j, f) in force.iter_mut().enumerate() {
-            let col = &c.strip_cols[j * na..(j + 1) * na];
-            *f = if j < nv {
-                gw * dot(col, k_fv)
-            } else if j < nv + nw {
-                gw * dot(col, k_fw)
-            } else {
-                span * ws * dot(col, k_mea)
-            };
-        }
-        if c.munk_volume_m3 > 0.0 {
-            let (mut phi_t, mut wdot_t) = (0.0, 0.0);
-            for k in tors.clone() {
-                phi_t += c.tip_f[k] * q[k];
-            }
-            for j in flap.clone() {
-                wdot_t += c.tip_f[j] * qd[j];
-            }
-            let alpha_b = theta0 + phi_t + c.gust_tip * ag0 - span * wdot_t / u;
-            let dm = rho * u * u * c.munk_volume_m3 * alpha_b;
-            for k in tors.clone() {
-                force[k] += c.tip_f[k] * dm;
-            }
-        }
-    }
-
-    // Structure: M_tot qdd = Q - C qd - K q - f_NL(q).
-    s.coupling_force(q, &mut scratch.nl);
-    for (r, nl) in scratch.nl.iter_mut().enumerate() {
-        let kr = &c.stiffness[r * n..(r + 1) * n];
-        let cr = &c.damping[r * n..(r + 1) * n];
-        *nl = force[r] - *nl - dot(kr, q) - dot(cr, qd) - c.extra_damping[r] * qd[r];
-    }
-    for (r, qdd) in scratch.qddot.iter_mut().enumerate() {
-        *qdd = dot(&c.minv[r * n..(r + 1) * n], &scratch.nl);
-    }
-    dx[n..2 * n].copy_from_slice(&scratch.qddot);
-
-    if !aero_active {
-        dx[2 * n..].iter_mut().for_each(|d| *d = 0.0);
-        return;
-    }
-    // Stall states, forced by W0' that now includes the accelerations just solved for.
-    let qdd = &scratch.qddot;
-    let laws = [&o.stall_lift, &o.stall_moment, &o.stall_drag];
-    let na = c.na;
-    let [k_wdd, k_pdd, ..] = &mut scratch.kin;
-    k_wdd.iter_mut().for_each(|x| *x = 0.0);
-    k_pdd.iter_mut().for_each(|x| *x = 0.0);
-    for j in nv..n {
-        let col = &c.strip_cols[j * na..(j + 1) * na];
-        if j < nv + nw {
-            axpy(k_wdd, span * qdd[j], col);
-        } else {
-            axpy(k_pdd, qdd[j], col);
-        }
-    }
-    for l in 0..na {
-        let (wdd, pdd) = (k_wdd[l], k_pdd[l]);
-        let [dcl, dcm, dcd, tau, w0dot_na, ur] = scratch.strip[l];
-        let w0dot = w0dot_na - wdd - 0.5 * b * pdd;
-        let base = 2 * n + l * AERO_STATES;
-        let stall = &x[base + 1..base + AERO_STATES];
-        if dcl == 0.0 && dcm == 0.0 && dcd == 0.0 && stall.iter().all(|&g| g == 0.0) {
-            // Attached flow with the stall states at rest: their derivatives are exactly zero,
-            // so skipping them changes no bit of the result.
-            dx[base + 1..base + AERO_STATES]
-                .iter_mut()
-                .for_each(|d| *d = 0.0);
-            continue;
-        }
-        let inv_tau2 = 1.0 / (tau * tau);
-        for (m, (law, dc)) in laws.iter().zip([dcl, dcm, dcd]).enumerate() {
-            let (aa, rr, ee) = stall_coefficients(law, dcl);
-            let g = x[base + 1 + 2 * m];
-            let gd = x[base + 2 + 2 * m];
-            dx[base + 1 + 2 * m] = gd;
-            dx[base + 2 + 2 * m] =
-                (-(rr * ur * dc + ee * tau * w0dot) - aa * tau * gd - rr * g) * inv_tau2;
-        }
-    }
 }

@@ -1,0 +1,546 @@
+//! dx/dt = f(t, x): the hot path of every simulation (four calls per RK4 step).
+//!
+//! The strips are processed as structure-of-arrays passes over slices of length Na, with the
+//! configuration branches hoisted out of the loops, so that the compiler can vectorise the
+//! strip arithmetic; the rare paths (stall, large inflow angles) run only when a strip needs
+//! them. The aerodynamic states are stored by kind ([kind * Na + strip]) for the same reason.
+
+use super::{AERO_STATES, Core, Flow, MIN_AIRSPEED_MPS};
+use crate::aero::{Polar, stall_coefficients};
+use crate::gust::GustInput;
+use crate::params::ModelParams;
+
+/// Work arrays of one right-hand-side evaluation, one row of Na entries per quantity, in one
+/// buffer.
+#[derive(Debug, Clone)]
+pub(super) struct StripWork {
+    buf: Vec<f64>,
+}
+
+const STRIP_ROWS: usize = 18;
+
+/// The rows of `StripWork`, as slices whose length the caller states, so that with a
+/// compile-time Na every index into them is checked once, here, rather than in the loops.
+struct Rows<'a> {
+    /// Strip kinematics: flap and lag velocity, twist and its rate.
+    wdot: &'a mut [f64],
+    vdot: &'a mut [f64],
+    phi: &'a mut [f64],
+    phidot: &'a mut [f64],
+    /// Resultant velocity U_r.
+    ur: &'a mut [f64],
+    /// W0' without the structural accelerations (they are solved for later).
+    w0dot_na: &'a mut [f64],
+    /// Effective angle of attack and inflow angle.
+    alpha: &'a mut [f64],
+    phi_in: &'a mut [f64],
+    lift: &'a mut [f64],
+    drag: &'a mut [f64],
+    /// Strip loads in the flap and lag directions and the moment about the elastic axis.
+    fw: &'a mut [f64],
+    fv: &'a mut [f64],
+    mea: &'a mut [f64],
+    /// Stall deficits of lift, moment and drag.
+    dcl: &'a mut [f64],
+    dcm: &'a mut [f64],
+    dcd: &'a mut [f64],
+    /// Flap and twist accelerations.
+    wdd: &'a mut [f64],
+    pdd: &'a mut [f64],
+}
+
+fn take<'a>(rest: &mut &'a mut [f64], na: usize) -> &'a mut [f64] {
+    let (a, b) = std::mem::take(rest).split_at_mut(na);
+    *rest = b;
+    a
+}
+
+impl StripWork {
+    pub(super) fn new(na: usize) -> Self {
+        Self {
+            buf: vec![0.0; STRIP_ROWS * na],
+        }
+    }
+
+    #[inline(always)]
+    fn rows(&mut self, na: usize) -> Rows<'_> {
+        let mut rest = &mut self.buf[..STRIP_ROWS * na];
+        Rows {
+            wdot: take(&mut rest, na),
+            vdot: take(&mut rest, na),
+            phi: take(&mut rest, na),
+            phidot: take(&mut rest, na),
+            ur: take(&mut rest, na),
+            w0dot_na: take(&mut rest, na),
+            alpha: take(&mut rest, na),
+            phi_in: take(&mut rest, na),
+            lift: take(&mut rest, na),
+            drag: take(&mut rest, na),
+            fw: take(&mut rest, na),
+            fv: take(&mut rest, na),
+            mea: take(&mut rest, na),
+            dcl: take(&mut rest, na),
+            dcm: take(&mut rest, na),
+            dcd: take(&mut rest, na),
+            wdd: take(&mut rest, na),
+            pdd: take(&mut rest, na),
+        }
+    }
+}
+
+/// Scratch buffers so that evaluating the right-hand side never allocates.
+#[derive(Debug, Clone)]
+pub(super) struct Scratch {
+    pub(super) k: [Vec<f64>; 4],
+    pub(super) xt: Vec<f64>,
+    pub(super) force: Vec<f64>,
+    pub(super) nl: Vec<f64>,
+    pub(super) qddot: Vec<f64>,
+    pub(super) strips: StripWork,
+    /// (t, alpha_G0, rate) of the last gust evaluation.
+    pub(super) gust_cache: (f64, f64, f64),
+    /// k[0] holds f(t, x) for the current state (set by `outputs`, cleared by any change).
+    pub(super) k0_current: bool,
+}
+
+impl Scratch {
+    pub(super) fn new(n: usize, na: usize) -> Self {
+        let nx = 2 * n + AERO_STATES * na;
+        Self {
+            k: std::array::from_fn(|_| vec![0.0; nx]),
+            xt: vec![0.0; nx],
+            force: vec![0.0; n],
+            nl: vec![0.0; n],
+            qddot: vec![0.0; n],
+            strips: StripWork::new(na),
+            gust_cache: (f64::NAN, 0.0, 0.0),
+            k0_current: false,
+        }
+    }
+}
+
+/// Dot product with four independent partial sums: a single running sum is one long chain
+/// of dependent additions that neither pipelines nor vectorises, and these dot products
+/// (generalized forces, [K C] rows, the mass inverse) dominate the right-hand side.
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let len = a.len().min(b.len());
+    let (a, b) = (&a[..len], &b[..len]);
+    let mut acc = [0.0f64; 4];
+    let (ac, ar) = a.split_at(len - len % 4);
+    let (bc, br) = b.split_at(len - len % 4);
+    for (x, y) in ac.chunks_exact(4).zip(bc.chunks_exact(4)) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut tail = 0.0;
+    for (x, y) in ar.iter().zip(br) {
+        tail += x * y;
+    }
+    (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
+}
+
+#[inline]
+fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
+
+/// Below this inflow angle the degree-5 series of sin and cos is exact to 1e-11.
+const SERIES_LIMIT_RAD: f64 = 0.1;
+
+/// sin and cos of a small angle by series: several times cheaper than libm's sin_cos, which
+/// would otherwise be the largest cost of a strip, and vectorisable. Multiplications by
+/// reciprocal constants rather than divisions, which the compiler may not substitute itself.
+#[inline]
+fn series_sin_cos(x: f64) -> (f64, f64) {
+    const I6: f64 = 1.0 / 6.0;
+    const I20: f64 = 1.0 / 20.0;
+    const I12: f64 = 1.0 / 12.0;
+    const I30: f64 = 1.0 / 30.0;
+    let x2 = x * x;
+    (
+        x * (1.0 - x2 * I6 * (1.0 - x2 * I20)),
+        1.0 - x2 * 0.5 * (1.0 - x2 * I12 * (1.0 - x2 * I30)),
+    )
+}
+
+#[inline]
+fn small_sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() < SERIES_LIMIT_RAD {
+        series_sin_cos(x)
+    } else {
+        x.sin_cos()
+    }
+}
+
+/// A size known at compile time when `K` is non-zero, else the runtime one. The paper
+/// configuration (6 modes, 10 strips) gets its own instance of the right-hand side, in
+/// which every loop has a constant trip count: the compiler then unrolls the short loops and
+/// drops their bounds checks, which otherwise cost more than the arithmetic. Floating-point
+/// results are the same bits in both instances (no reassociation either way).
+#[inline(always)]
+fn dim<const K: usize>(runtime: usize) -> usize {
+    if K == 0 { runtime } else { K }
+}
+
+/// dx/dt = f(t, x). Fills `scratch.qddot` and `scratch.force` as by-products.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn rhs(
+    c: &Core,
+    p: &ModelParams,
+    gust: &GustInput,
+    flow: &Flow,
+    t: f64,
+    x: &[f64],
+    dx: &mut [f64],
+    scratch: &mut Scratch,
+) {
+    match (c.n, c.na) {
+        (6, 10) => rhs_sized::<6, 10>(c, p, gust, flow, t, x, dx, scratch),
+        _ => rhs_sized::<0, 0>(c, p, gust, flow, t, x, dx, scratch),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn rhs_sized<const N: usize, const NA: usize>(
+    c: &Core,
+    p: &ModelParams,
+    gust: &GustInput,
+    flow: &Flow,
+    t: f64,
+    x: &[f64],
+    dx: &mut [f64],
+    scratch: &mut Scratch,
+) {
+    let n = dim::<N>(c.n);
+    let (nv, nw) = (c.nv, c.nw);
+    let na = dim::<NA>(c.na);
+    let x = &x[..2 * n + AERO_STATES * na];
+    let dx = &mut dx[..2 * n + AERO_STATES * na];
+    let (q, rest) = x.split_at(n);
+    let (qd, aero) = rest.split_at(n);
+    dx[..n].copy_from_slice(qd);
+    let u = flow.airspeed_mps;
+    let aero_active = c.aero_on && u > MIN_AIRSPEED_MPS;
+    let mut any_stall = false;
+    if aero_active {
+        // RK4 evaluates the two midpoint stages at the same time: reuse the gust there.
+        let (ag0, ag0_rate) = if scratch.gust_cache.0 == t {
+            (scratch.gust_cache.1, scratch.gust_cache.2)
+        } else {
+            let (a, r) = gust.eval(t);
+            scratch.gust_cache = (t, a, r);
+            (a, r)
+        };
+        any_stall = strip_loads::<N, NA>(
+            c,
+            p,
+            flow,
+            (ag0, ag0_rate),
+            q,
+            qd,
+            aero,
+            &mut dx[2 * n..2 * n + na],
+            &mut scratch.strips,
+        );
+        let s = scratch.strips.rows(na);
+        let gw = c.span * c.span * c.strip_weight;
+        let gm = c.span * c.strip_weight;
+        for (j, f) in scratch.force.iter_mut().enumerate() {
+            let col = &c.strip_cols[j * na..(j + 1) * na];
+            *f = if j < nv {
+                gw * dot(col, s.fv)
+            } else if j < nv + nw {
+                gw * dot(col, s.fw)
+            } else {
+                gm * dot(col, s.mea)
+            };
+        }
+        if c.munk_volume_m3 > 0.0 {
+            add_munk_moment(c, flow, ag0, q, qd, &mut scratch.force);
+        }
+    } else {
+        scratch.force.iter_mut().for_each(|f| *f = 0.0);
+    }
+
+    // Structure: M_tot qdd = Q - [K C] [q; qd] - f_NL(q).
+    // The same products, in the same order, as `Structure::coupling_force`.
+    let nl = &mut scratch.nl[..n];
+    nl.fill(0.0);
+    for &(a, b, k, t) in &c.coupling {
+        let (v, w, f) = (q[a], q[b], q[k]);
+        nl[a] += t * w * f;
+        nl[b] += t * v * f;
+        nl[k] += t * v * w;
+    }
+    let qqd = &x[..2 * n];
+    for (r, nl) in scratch.nl.iter_mut().enumerate() {
+        *nl = scratch.force[r] - *nl - dot(&c.kc[r * 2 * n..(r + 1) * 2 * n], qqd);
+    }
+    for (r, qdd) in scratch.qddot.iter_mut().enumerate() {
+        *qdd = dot(&c.minv[r * n..(r + 1) * n], &scratch.nl);
+    }
+    dx[n..2 * n].copy_from_slice(&scratch.qddot);
+
+    let stall_dx = &mut dx[2 * n + na..];
+    let stall_x = &aero[na..];
+    // Integer OR of the bits without the sign: zero exactly when every state is +-0, and,
+    // unlike an early-exit search, one vectorised pass.
+    let stall_bits = stall_x.iter().fold(0u64, |acc, g| acc | (g.to_bits() << 1));
+    if !aero_active || (!any_stall && stall_bits == 0) {
+        // Attached flow with the stall states at rest: their derivatives are exactly zero.
+        stall_dx.iter_mut().for_each(|d| *d = 0.0);
+        return;
+    }
+    stall_states::<N, NA>(c, p, &scratch.qddot, aero, stall_dx, &mut scratch.strips);
+}
+
+/// Strip kinematics, ONERA attached-flow loads and the circulation derivative (row 0 of the
+/// aerodynamic states). Returns whether any strip is past the static stall angle.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn strip_loads<const N: usize, const NA: usize>(
+    c: &Core,
+    p: &ModelParams,
+    flow: &Flow,
+    (ag0, ag0_rate): (f64, f64),
+    q: &[f64],
+    qd: &[f64],
+    aero: &[f64],
+    dcirc: &mut [f64],
+    work: &mut StripWork,
+) -> bool {
+    let (n, nv, nw, na) = (dim::<N>(c.n), c.nv, c.nw, dim::<NA>(c.na));
+    let s = work.rows(na);
+    let o = &p.aero.onera;
+    let (b, chord, span) = (c.semichord, c.chord, c.span);
+    let u = flow.airspeed_mps;
+    let theta0 = flow.theta0_rad;
+    for v in [&mut *s.wdot, &mut *s.vdot, &mut *s.phi, &mut *s.phidot] {
+        v.fill(0.0);
+    }
+    for j in 0..n {
+        let col = &c.strip_cols[j * na..(j + 1) * na];
+        if j < nv {
+            axpy(s.vdot, span * qd[j], col);
+        } else if j < nv + nw {
+            axpy(s.wdot, span * qd[j], col);
+        } else {
+            axpy(s.phi, q[j], col);
+            axpy(s.phidot, qd[j], col);
+        }
+    }
+
+    let half_rho_c = 0.5 * c.rho * chord;
+    let inv_u = 1.0 / u;
+    let inv_b = 1.0 / b;
+    // With the lag velocity off, U + 0 * v' = U and max(U, 0.1 U) = U: the same bits as a
+    // separate branch, without one in the loop.
+    let lag_gain = if p.aero.lag_velocity_in_airspeed {
+        1.0
+    } else {
+        0.0
+    };
+    let (cm0, cd0) = (p.aero.polar.cm0, p.aero.polar.cd0);
+    let g_circ = &aero[..na];
+    let g_lift = &aero[na..2 * na];
+    let g_mom = &aero[3 * na..4 * na];
+    let g_drag = &aero[5 * na..6 * na];
+    let gust_w = &c.gust_w[..na];
+    let dcirc = &mut dcirc[..na];
+    let stall_angle = p.aero.polar.stall_angle_rad;
+    // Boolean reductions, unlike f64::max ones, keep the loop vectorisable.
+    let mut any_stall = false;
+    let mut all_small = true;
+    for l in 0..na {
+        let (wdot, vdot, phi, phidot) = (s.wdot[l], s.vdot[l], s.phi[l], s.phidot[l]);
+        let ur = (u + lag_gain * vdot).max(0.1 * u);
+        let ag = gust_w[l] * ag0;
+        let agr = gust_w[l] * ag0_rate;
+        let w0 = ur * (theta0 + phi + ag) - wdot - 0.5 * b * phidot;
+        let w1 = b * phidot;
+        let inv_ur = 1.0 / ur;
+        let alpha = w0 * inv_ur;
+        let circ_drive = o.lift_slope_per_rad * w0 + o.sigma_l * w1;
+        let gl1 = g_circ[l] + o.alpha_l * circ_drive;
+        let w0dot_na = ur * (phidot + agr);
+        let lift = half_rho_c * (ur * (gl1 + g_lift[l]) + o.s_l * b * w0dot_na);
+        let mc4 = half_rho_c
+            * chord
+            * (ur * ur * cm0
+                + ur * g_mom[l]
+                + o.sigma_m_prime * b * w0dot_na
+                + o.sigma_m * ur * w1);
+        let phi_in = theta0 + ag - wdot * inv_u;
+        s.ur[l] = ur;
+        s.alpha[l] = alpha;
+        s.w0dot_na[l] = w0dot_na;
+        s.lift[l] = lift;
+        s.mea[l] = mc4 + 0.25 * chord * lift;
+        s.drag[l] = half_rho_c * (ur * ur * cd0 + ur * g_drag[l]);
+        s.phi_in[l] = phi_in;
+        dcirc[l] = o.lambda_l * ur * inv_b * ((1.0 - o.alpha_l) * circ_drive - g_circ[l]);
+        any_stall |= alpha.abs() > stall_angle;
+        all_small &= phi_in.abs() < SERIES_LIMIT_RAD;
+    }
+
+    if !p.aero.lift_tilt {
+        for l in 0..na {
+            s.fw[l] = s.lift[l];
+            s.fv[l] = -s.drag[l];
+        }
+    } else if all_small {
+        for l in 0..na {
+            let (sn, cs) = series_sin_cos(s.phi_in[l]);
+            s.fw[l] = s.lift[l] * cs + s.drag[l] * sn;
+            s.fv[l] = s.lift[l] * sn - s.drag[l] * cs;
+        }
+    } else {
+        for l in 0..na {
+            let (sn, cs) = small_sin_cos(s.phi_in[l]);
+            s.fw[l] = s.lift[l] * cs + s.drag[l] * sn;
+            s.fv[l] = s.lift[l] * sn - s.drag[l] * cs;
+        }
+    }
+
+    // The polar is exactly linear below the stall angle, so the deficits are exactly zero
+    // there; only a strip past it needs the (exp-bearing) stall polar.
+    if any_stall {
+        let polar = Polar {
+            p: &p.aero.polar,
+            lift_slope_per_rad: o.lift_slope_per_rad,
+        };
+        for l in 0..na {
+            let d = polar.deficits(s.alpha[l]);
+            (s.dcl[l], s.dcm[l], s.dcd[l]) = (d.lift, d.moment, d.drag);
+        }
+    } else {
+        for v in [&mut *s.dcl, &mut *s.dcm, &mut *s.dcd] {
+            v.fill(0.0);
+        }
+    }
+    any_stall
+}
+
+/// Munk moment of the tip slender body, on the torsion modes.
+fn add_munk_moment(c: &Core, flow: &Flow, ag0: f64, q: &[f64], qd: &[f64], force: &mut [f64]) {
+    let (nv, nw, n) = (c.nv, c.nw, c.n);
+    let u = flow.airspeed_mps;
+    let (mut phi_t, mut wdot_t) = (0.0, 0.0);
+    for k in nv + nw..n {
+        phi_t += c.tip_f[k] * q[k];
+    }
+    for j in nv..nv + nw {
+        wdot_t += c.tip_f[j] * qd[j];
+    }
+    let alpha_b = flow.theta0_rad + phi_t + c.gust_tip * ag0 - c.span * wdot_t / u;
+    let dm = c.rho * u * u * c.munk_volume_m3 * alpha_b;
+    for k in nv + nw..n {
+        force[k] += c.tip_f[k] * dm;
+    }
+}
+
+/// Stall states (rows 1..7), forced by W0' that now includes the accelerations just solved
+/// for.
+fn stall_states<const N: usize, const NA: usize>(
+    c: &Core,
+    p: &ModelParams,
+    qdd: &[f64],
+    aero: &[f64],
+    stall_dx: &mut [f64],
+    work: &mut StripWork,
+) {
+    let (n, nv, nw, na) = (dim::<N>(c.n), c.nv, c.nw, dim::<NA>(c.na));
+    let s = work.rows(na);
+    let (b, span) = (c.semichord, c.span);
+    let o = &p.aero.onera;
+    let laws = [&o.stall_lift, &o.stall_moment, &o.stall_drag];
+    s.wdd.fill(0.0);
+    s.pdd.fill(0.0);
+    for j in nv..n {
+        let col = &c.strip_cols[j * na..(j + 1) * na];
+        if j < nv + nw {
+            axpy(s.wdd, span * qdd[j], col);
+        } else {
+            axpy(s.pdd, qdd[j], col);
+        }
+    }
+    // Row r of the aerodynamic states is aero[r * na..]; stall_dx starts at row 1.
+    let row = |r: usize, l: usize| r * na + l;
+    for l in 0..na {
+        let (dcl, dcm, dcd) = (s.dcl[l], s.dcm[l], s.dcd[l]);
+        let at_rest = (1..AERO_STATES).all(|r| aero[row(r, l)] == 0.0);
+        if dcl == 0.0 && dcm == 0.0 && dcd == 0.0 && at_rest {
+            for r in 1..AERO_STATES {
+                stall_dx[row(r - 1, l)] = 0.0;
+            }
+            continue;
+        }
+        let ur = s.ur[l];
+        let tau = b / ur;
+        let w0dot = s.w0dot_na[l] - s.wdd[l] - 0.5 * b * s.pdd[l];
+        let inv_tau2 = 1.0 / (tau * tau);
+        for (m, (law, dc)) in laws.iter().zip([dcl, dcm, dcd]).enumerate() {
+            let (aa, rr, ee) = stall_coefficients(law, dcl);
+            let g = aero[row(1 + 2 * m, l)];
+            let gd = aero[row(2 + 2 * m, l)];
+            stall_dx[row(2 * m, l)] = gd;
+            stall_dx[row(2 * m + 1, l)] =
+                (-(rr * ur * dc + ee * tau * w0dot) - aa * tau * gd - rr * g) * inv_tau2;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::gust::GustSignal;
+    use crate::system::Model;
+
+    /// The compile-time-sized instance must give the same bits as the general one, on the
+    /// attached path and on the stall and large-angle paths.
+    #[test]
+    fn sized_and_general_instances_agree_bit_for_bit() {
+        let gust = GustInput::uniform(GustSignal::Harmonic {
+            frequency_hz: 12.5,
+            a1_rad: 0.02,
+            a2_rad: 0.003,
+            phase2_rad: 0.4,
+        });
+        for theta0_rad in [0.0, 0.05, 0.3] {
+            let flow = Flow {
+                airspeed_mps: 18.5,
+                theta0_rad,
+            };
+            let mut m = Model::new(ModelParams::duke_hale(), flow, gust.clone())
+                .expect("paper configuration");
+            assert_eq!((m.core.n, m.core.na), (6, 10));
+            let mut x: Vec<f64> = (0..m.state_len())
+                .map(|i| 1e-3 * ((i as f64) * 0.7).sin())
+                .collect();
+            if theta0_rad == 0.0 {
+                // Stall states at rest: the skip path.
+                let n = m.core.n;
+                x[2 * n + m.core.na..].fill(0.0);
+            }
+            let mut a = vec![0.0; x.len()];
+            let mut b = vec![0.0; x.len()];
+            let Model {
+                core,
+                params,
+                gust,
+                scratch,
+                ..
+            } = &mut m;
+            rhs_sized::<6, 10>(core, params, gust, &flow, 0.013, &x, &mut a, scratch);
+            rhs_sized::<0, 0>(core, params, gust, &flow, 0.013, &x, &mut b, scratch);
+            let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a), bits(&b), "theta0 = {theta0_rad}");
+            assert!(a.iter().all(|v| v.is_finite()));
+        }
+    }
+}
