@@ -160,6 +160,7 @@ impl RigConfig {
             root: mp::RootParams {
                 kr_n_per_m,
                 socket_mass_kg: self.root.socket_mass_kg,
+                second_mode: None,
             },
             basis: mp::BasisParams {
                 flap_modes: s.flap_modes,
@@ -200,18 +201,65 @@ impl RigConfig {
         self.model_checked(params)
     }
 
-    /// The virtual rig's truth plant: `model_params` with the `[truth]` factors applied.
-    /// `truth.second_bibeam_mode` is not representable in `ModelParams`; read it from
-    /// `self.truth` directly.
+    /// The virtual rig's truth plant: `model_params` with the `[truth]` factors applied, and
+    /// the bi-beam's second mode where `truth.second_bibeam_mode` is on.
     pub fn truth_params(&self, select: &SupportSelect) -> Result<ModelParams, ConfigError> {
         let mut p = self.model_params(select)?;
         let t = &self.truth;
+        if t.second_bibeam_mode {
+            p.root.second_mode = Some(self.second_bibeam_mode(select)?);
+        }
         p.wing.gj_n_m2 *= t.gj_scale;
         p.wing.ei_flap_n_m2 *= t.ei_flap_scale;
         p.wing.damping_ratio_flap *= t.damping_scale;
         p.wing.damping_ratio_lag *= t.damping_scale;
         p.wing.damping_ratio_torsion *= t.damping_scale;
         self.model_checked(p)
+    }
+
+    /// The bi-beam + socket's second mode at a support. The leaves' bending stiffness is
+    /// fitted so that the first mode has the support's measured frequency (spec §3.6: the real
+    /// clamp is 20–45 % softer than ideal leaves, and by a length-dependent amount); stiffness
+    /// scales every frequency alike, so this fixes the second. A custom kr has no bi-beam
+    /// length: it takes the second mode of the table support nearest in ln kr.
+    pub fn second_bibeam_mode(
+        &self,
+        select: &SupportSelect,
+    ) -> Result<gustrig_model::params::BibeamSecondMode, ConfigError> {
+        let support = match self.support(select)? {
+            SupportRef::Table(s) => s,
+            SupportRef::Custom { kr_n_per_m } => self
+                .root
+                .support
+                .iter()
+                .min_by(|a, b| {
+                    let d = |s: &Support| (s.kr_n_per_m / kr_n_per_m).ln().abs();
+                    d(a).total_cmp(&d(b))
+                })
+                .ok_or_else(|| {
+                    self.invalid("root.support", "[]", "at least one [[root.support]] entry")
+                })?,
+        };
+        let beam = gustrig_model::Bibeam {
+            // Nominal two 69 GPa leaves; only the ratio to the fitted value matters.
+            ei_n_m2: 0.067,
+            mass_per_length_kg_per_m: self.root.bibeam_mass_per_length_kg_per_m,
+            length_m: support.bibeam_length_m,
+            socket_mass_kg: self.root.socket_mass_kg,
+        };
+        let modes = beam.modes(2).map_err(|e| {
+            self.invalid(
+                "root.bibeam_mass_per_length_kg_per_m",
+                self.root.bibeam_mass_per_length_kg_per_m,
+                format!("a bi-beam with two modes ({e})"),
+            )
+        })?;
+        let ratio = support.omega_r1_hz / modes[0].frequency_hz;
+        Ok(gustrig_model::params::BibeamSecondMode {
+            frequency_hz: modes[1].frequency_hz * ratio,
+            modal_mass_kg: modes[1].modal_mass_kg,
+            damping_ratio: self.root.bibeam_damping_ratio,
+        })
     }
 
     /// The generator calibration in radians, for the predictor.

@@ -92,6 +92,15 @@ fn default_kr_check_tolerance() -> f64 {
     0.01
 }
 
+/// Two aluminium leaves of 4.445 cm x 0.5 mm (paper Table 1).
+fn default_bibeam_mass_per_length() -> f64 {
+    2.0 * 2700.0 * 0.04445 * 0.0005
+}
+
+fn default_bibeam_damping_ratio() -> f64 {
+    0.02
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Root {
@@ -102,6 +111,13 @@ pub struct Root {
     /// Relative tolerance of that check.
     #[serde(default = "default_kr_check_tolerance")]
     pub kr_check_tolerance: f64,
+    /// Both leaves together; with Mr and each support's length and measured first frequency
+    /// it fixes the bi-beam's second mode (used where `truth.second_bibeam_mode` is on).
+    #[serde(default = "default_bibeam_mass_per_length")]
+    pub bibeam_mass_per_length_kg_per_m: f64,
+    /// Modal damping ratio of that second mode.
+    #[serde(default = "default_bibeam_damping_ratio")]
+    pub bibeam_damping_ratio: f64,
     pub default_support: String,
     pub support: Vec<Support>,
 }

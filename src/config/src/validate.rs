@@ -237,6 +237,20 @@ impl RigConfig {
             100.0,
             "a mass in kg",
         );
+        c.range(
+            "root.bibeam_mass_per_length_kg_per_m",
+            r.bibeam_mass_per_length_kg_per_m,
+            1e-4,
+            100.0,
+            "a mass per length in kg/m",
+        );
+        c.range(
+            "root.bibeam_damping_ratio",
+            r.bibeam_damping_ratio,
+            0.0,
+            0.5,
+            "a damping ratio",
+        );
         let tol_ok = c.positive(
             "root.kr_check_tolerance",
             r.kr_check_tolerance,

@@ -77,8 +77,32 @@ fn truth_plant_applies_its_factors() {
     let truth = cfg.truth_params(&SupportSelect::Default).expect("truth");
     assert!((truth.wing.gj_n_m2 - 0.97 * model.wing.gj_n_m2).abs() < 1e-12);
     assert_eq!(truth.wing.ei_flap_n_m2, model.wing.ei_flap_n_m2);
-    assert_eq!(truth.root, model.root);
+    assert_eq!(truth.root.kr_n_per_m, model.root.kr_n_per_m);
     assert!(cfg.truth.second_bibeam_mode);
+    assert_eq!(
+        model.root.second_mode, None,
+        "the predictor, like the paper, has none"
+    );
+    let m2 = truth
+        .root
+        .second_mode
+        .expect("truth carries the second bi-beam mode");
+    // Spec 3.6: 27.35 Hz for ideal-beam EI fitted to 1.708 Hz; here fitted to the measured
+    // 1.6874 Hz, so 1.2 % lower. Modal mass at the socket ~7.3 kg (FE).
+    assert!(
+        (m2.frequency_hz - 27.35 * 1.6874 / 1.708).abs() < 0.3,
+        "{m2:?}"
+    );
+    assert!((m2.modal_mass_kg - 7.3).abs() < 0.3, "{m2:?}");
+    // Shorter leaves: a higher second mode, at every support; a custom kr takes the nearest.
+    let f2 = |s: &str| {
+        cfg.second_bibeam_mode(&s.parse().expect("infallible"))
+            .expect("second mode")
+            .frequency_hz
+    };
+    let table: Vec<f64> = cfg.root.support.iter().map(|s| f2(&s.name)).collect();
+    assert!(table.windows(2).all(|w| w[1] > w[0]), "{table:?}");
+    assert_eq!(f2("480"), table[table.len() - 1]);
 
     let mut louder = cfg.clone();
     louder.truth.gust_amplitude_scale = 1.5;

@@ -10,6 +10,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod aero;
+pub mod bibeam;
 pub mod error;
 pub mod gust;
 pub mod linear;
@@ -21,6 +22,7 @@ pub mod statics;
 pub mod structure;
 pub mod system;
 
+pub use bibeam::{Bibeam, BibeamMode};
 pub use error::ModelError;
 pub use gust::{GustCalibration, GustInput, GustSignal, SampledGust, SpanDistribution};
 pub use linear::{FlutterResult, NaturalMode, flutter_sweep, natural_modes};

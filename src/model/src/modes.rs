@@ -48,6 +48,9 @@ pub enum ModeShape {
     },
     /// Clamped–free torsion sin((2j-1) pi x / 2).
     TorsionSine { k: f64 },
+    /// A coordinate that does not deform the wing: the bi-beam's second mode, which moves only
+    /// the support (its coupling enters the mass and stiffness directly).
+    Support,
 }
 
 impl ModeShape {
@@ -93,6 +96,7 @@ impl ModeShape {
             ModeShape::FlapGuidedFree { beta, .. } => beta,
             ModeShape::ClampedFree { beta, .. } => beta,
             ModeShape::TorsionSine { k } => k,
+            ModeShape::Support => 0.0,
         }
     }
 
@@ -139,6 +143,11 @@ impl ModeShape {
                 f: (k * x).sin(),
                 d1: k * (k * x).cos(),
                 d2: -k * k * (k * x).sin(),
+            },
+            ModeShape::Support => ShapeValue {
+                f: 0.0,
+                d1: 0.0,
+                d2: 0.0,
             },
         }
     }

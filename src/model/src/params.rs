@@ -50,11 +50,24 @@ pub struct TipBodyParams {
     pub munk_moment: bool,
 }
 
-/// Flexible root support reduced to a spring-mass (paper component B, first mode).
+/// Flexible root support reduced to a spring-mass (paper component B, first mode), and
+/// optionally the bi-beam's second mode beside it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RootParams {
     pub kr_n_per_m: f64,
     pub socket_mass_kg: f64,
+    pub second_mode: Option<BibeamSecondMode>,
+}
+
+/// The bi-beam + socket's second mode (see `bibeam`): one more generalized coordinate r2, the
+/// socket displacement being the wing root's w(0) = r1 + r2.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BibeamSecondMode {
+    /// With the socket alone (no wing): the paper's omega_r2.
+    pub frequency_hz: f64,
+    /// Normalised to unit socket displacement.
+    pub modal_mass_kg: f64,
+    pub damping_ratio: f64,
 }
 
 /// Number of modes of each family (paper: 4 flap incl. rigid translation, 1 lag, 1 torsion).
@@ -234,6 +247,7 @@ impl ModelParams {
             root: RootParams {
                 kr_n_per_m: 22.7625,
                 socket_mass_kg: 0.2027,
+                second_mode: None,
             },
             basis: BasisParams {
                 flap_modes: 4,
@@ -297,6 +311,18 @@ impl ModelParams {
         non_negative("tip_body.length_m", t.length_m)?;
         in_range("root.kr_n_per_m", self.root.kr_n_per_m, 0.0, 1.0e7)?;
         non_negative("root.socket_mass_kg", self.root.socket_mass_kg)?;
+        if let Some(m2) = &self.root.second_mode {
+            positive("root.second_mode.frequency_hz", m2.frequency_hz)?;
+            positive("root.second_mode.modal_mass_kg", m2.modal_mass_kg)?;
+            non_negative("root.second_mode.damping_ratio", m2.damping_ratio)?;
+            if self.root.socket_mass_kg <= 0.0 {
+                return Err(ModelError::param(
+                    "root.socket_mass_kg",
+                    self.root.socket_mass_kg,
+                    "a positive socket mass when the bi-beam's second mode is on",
+                ));
+            }
+        }
         let b = &self.basis;
         in_range("basis.flap_modes", b.flap_modes as f64, 1.0, 16.0)?;
         in_range("basis.lag_modes", b.lag_modes as f64, 1.0, 16.0)?;

@@ -41,7 +41,11 @@ impl Structure {
     }
 
     pub fn assemble(p: &ModelParams) -> Result<Self, ModelError> {
-        let (nv, nw, nt) = (p.basis.lag_modes, p.basis.flap_modes, p.basis.torsion_modes);
+        // The bi-beam's second mode, when on, is the last flap-family coordinate: it moves in
+        // the flap direction, and the wing's flap coordinates already describe w(0).
+        let support_mode = p.root.second_mode.is_some();
+        let (nv, nt) = (p.basis.lag_modes, p.basis.torsion_modes);
+        let nw = p.basis.flap_modes + usize::from(support_mode);
         let n = nv + nw + nt;
         let mut shapes = Vec::with_capacity(n);
         let mut kinds = Vec::with_capacity(n);
@@ -49,8 +53,12 @@ impl Structure {
             shapes.push(ModeShape::lag(i));
             kinds.push(ModeKind::Lag);
         }
-        for j in 0..nw {
+        for j in 0..p.basis.flap_modes {
             shapes.push(ModeShape::flap(j));
+            kinds.push(ModeKind::Flap);
+        }
+        if support_mode {
+            shapes.push(ModeShape::Support);
             kinds.push(ModeKind::Flap);
         }
         for k in 0..nt {
@@ -121,6 +129,10 @@ impl Structure {
             }
         }
 
+        if let Some(m2) = &p.root.second_mode {
+            add_second_bibeam_mode(p, m2, nv + nw - 1, &root_vals, &mut mass, &mut stiff);
+        }
+
         let mut t_ijk = vec![0.0; nv * nw * nt];
         for i in 0..nv {
             for j in 0..nw {
@@ -172,6 +184,14 @@ impl Structure {
         };
         let mut c = DMatrix::zeros(n, n);
         for a in 0..n {
+            if matches!(self.shapes[a], ModeShape::Support) {
+                // Its own modal damping, on its own (modal) coordinate.
+                if let Some(m2) = &p.root.second_mode {
+                    let omega = 2.0 * std::f64::consts::PI * m2.frequency_hz;
+                    c[(a, a)] = 2.0 * m2.damping_ratio * omega * m2.modal_mass_kg;
+                }
+                continue;
+            }
             let t = &tab[a];
             let (mi, ki, xi) = match self.kinds[a] {
                 ModeKind::Lag => (
@@ -369,6 +389,34 @@ pub fn dominant(fr: [f64; 3]) -> ModeKind {
         best = (ModeKind::Torsion, fr[2]);
     }
     best.0
+}
+
+/// Couples the bi-beam's second mode r2 (index `r`) to the wing. In the support's own modal
+/// coordinates the energies are 1/2 Mr r1'^2 + 1/2 mu2 r2'^2 and 1/2 kr r1^2 + 1/2 mu2 w2^2 r2^2
+/// (the first mode reduced to Mr and kr exactly as without r2); the wing sees the socket at
+/// w(0) = r1 + r2, so r1 = w(0) - r2 with w(0) = L sum psi_j(0) W_j.
+fn add_second_bibeam_mode(
+    p: &ModelParams,
+    m2: &crate::params::BibeamSecondMode,
+    r: usize,
+    root_vals: &[crate::modes::ShapeValue],
+    mass: &mut DMatrix<f64>,
+    stiff: &mut DMatrix<f64>,
+) {
+    let l = p.wing.span_m;
+    let (mr, kr) = (p.root.socket_mass_kg, p.root.kr_n_per_m);
+    let omega2 = 2.0 * std::f64::consts::PI * m2.frequency_hz;
+    for (a, v) in root_vals.iter().enumerate() {
+        if a == r || v.f == 0.0 {
+            continue;
+        }
+        mass[(a, r)] = -mr * l * v.f;
+        mass[(r, a)] = -mr * l * v.f;
+        stiff[(a, r)] = -kr * l * v.f;
+        stiff[(r, a)] = -kr * l * v.f;
+    }
+    mass[(r, r)] = mr + m2.modal_mass_kg;
+    stiff[(r, r)] = kr + m2.modal_mass_kg * omega2 * omega2;
 }
 
 #[cfg(test)]

@@ -341,6 +341,9 @@ impl Model {
         let n = self.core.n;
         let s = &self.structure;
         let coord = |j: usize| match s.kinds[j] {
+            _ if matches!(s.shapes[j], crate::modes::ModeShape::Support) => {
+                "r2 (bi-beam second mode)".to_string()
+            }
             ModeKind::Lag => format!("V{}", j + 1),
             ModeKind::Flap => format!("W{}", j - s.n_lag + 1),
             ModeKind::Torsion => format!("Phi{}", j - s.n_lag - s.n_flap + 1),

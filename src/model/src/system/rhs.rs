@@ -177,7 +177,7 @@ fn small_sin_cos(x: f64) -> (f64, f64) {
 }
 
 /// A size known at compile time when `K` is non-zero, else the runtime one. The paper
-/// configuration (6 modes, 10 strips) gets its own instance of the right-hand side, in
+/// configuration (6 modes, 10 strips; 7 with the bi-beam's second mode) gets its own instance of the right-hand side, in
 /// which every loop has a constant trip count: the compiler then unrolls the short loops and
 /// drops their bounds checks, which otherwise cost more than the arithmetic. Floating-point
 /// results are the same bits in both instances (no reassociation either way).
@@ -200,6 +200,8 @@ pub(super) fn rhs(
 ) {
     match (c.n, c.na) {
         (6, 10) => rhs_sized::<6, 10>(c, p, gust, flow, t, x, dx, scratch),
+        // The paper configuration with the bi-beam's second mode (the virtual rig's truth).
+        (7, 10) => rhs_sized::<7, 10>(c, p, gust, flow, t, x, dx, scratch),
         _ => rhs_sized::<0, 0>(c, p, gust, flow, t, x, dx, scratch),
     }
 }
