@@ -68,6 +68,26 @@ fn every_fault_trips_its_interlock() {
             &["RSC speed", "drive reports a fault"],
         ),
         (
+            "drive-overcurrent",
+            "[[fault]]\nat_s = 12.0\nduration_s = 0.1\nkind = \"drive-overcurrent\"\n",
+            &["drive reports a fault"],
+        ),
+        (
+            "drive-encoder",
+            "[[fault]]\nat_s = 12.0\nkind = \"drive-encoder\"\n",
+            &["drive reports a fault"],
+        ),
+        (
+            "airdata-fault",
+            "[[fault]]\nat_s = 12.0\nduration_s = 0.5\nkind = \"airdata-fault\"\n",
+            &["air data"],
+        ),
+        (
+            "tip-stuck",
+            "[[fault]]\nat_s = 12.0\nkind = \"sensor-stuck\"\nchannel = \"tip_flap_accel\"\n",
+            &["tip_flap_accel_mps2 flagged faulty"],
+        ),
+        (
             "bus-off",
             "[[fault]]\nat_s = 12.0\nkind = \"bus-off\"\nnode = \"daq\"\n",
             &["stale", "heartbeat of node 0x10"],

@@ -71,7 +71,18 @@ pub(crate) struct Drive {
     estop: bool,
     last_heartbeat_ns: Option<u64>,
     last_sync_ns: Option<u64>,
+    /// The encoder is broken now (a fault window is open): the speed reads 0.
+    encoder_broken: bool,
     noise: Gauss,
+}
+
+/// Hardware failures the fault schedule injects into the drive this step.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct DriveFailures {
+    /// The speed loop has failed: the motor accelerates at this rate (rev/s^2).
+    pub runaway_accel: Option<f64>,
+    pub overcurrent: bool,
+    pub encoder: bool,
 }
 
 impl Drive {
@@ -89,6 +100,7 @@ impl Drive {
             estop: false,
             last_heartbeat_ns: None,
             last_sync_ns: None,
+            encoder_broken: false,
             noise: Gauss::new(seed),
         }
     }
@@ -137,7 +149,12 @@ impl Drive {
         if let Some(Some(cmd)) = idx.and_then(|i| self.history.get(i)).copied() {
             self.apply(cmd, now_ns);
         }
-        let measured = self.speed + self.p.encoder_noise_rev_per_s * self.noise.next();
+        let noise = self.p.encoder_noise_rev_per_s * self.noise.next();
+        let measured = if self.encoder_broken {
+            0.0
+        } else {
+            self.speed + noise
+        };
         DriveStatus {
             // The frame's i16 range is far above any real speed; clamp
             // rather than fail on a runaway.
@@ -163,7 +180,12 @@ impl Drive {
     }
 
     /// One plant step: protections, speed dynamics, angle integration.
-    pub fn step(&mut self, now_ns: u64, dt_s: f64, runaway_accel: Option<f64>) {
+    pub fn step(&mut self, now_ns: u64, dt_s: f64, failures: DriveFailures) {
+        let runaway_accel = failures.runaway_accel;
+        // Both latch like the other faults: they clear on an enable edge once gone.
+        self.faults.overcurrent |= failures.overcurrent;
+        self.faults.encoder |= failures.encoder;
+        self.encoder_broken = failures.encoder;
         let armed_lost =
             |t: Option<u64>, limit: u64| t.is_some_and(|t| now_ns.saturating_sub(t) > limit);
         if armed_lost(self.last_heartbeat_ns, HEARTBEAT_TIMEOUT_NS)

@@ -95,6 +95,12 @@ pub enum FaultKind {
     DriveLateAck,
     /// The motor runs away until the drive's overspeed trip stops it.
     DriveOverspeed,
+    /// The drive's current limit trips (`fault_overcurrent`, latched): quick stop, state 4.
+    DriveOvercurrent,
+    /// The encoder fails (`fault_encoder`, latched): the speed reads 0, quick stop, state 4.
+    DriveEncoder,
+    /// An air-data sensor fails its self-test: TUNNEL_STATUS sets `airdata_fault`.
+    AirdataFault,
     /// The node's controller is bus-off: it neither sends nor hears.
     BusOff,
     TunnelSurge,
@@ -103,7 +109,7 @@ pub enum FaultKind {
 }
 
 impl FaultKind {
-    pub const ALL: [FaultKind; 15] = [
+    pub const ALL: [FaultKind; 18] = [
         Self::NodeSilent,
         Self::NodeReboot,
         Self::FrameDrop,
@@ -116,6 +122,9 @@ impl FaultKind {
         Self::DriveIgnore,
         Self::DriveLateAck,
         Self::DriveOverspeed,
+        Self::DriveOvercurrent,
+        Self::DriveEncoder,
+        Self::AirdataFault,
         Self::BusOff,
         Self::TunnelSurge,
         Self::FlutterOnset,
@@ -136,6 +145,9 @@ impl FaultKind {
             Self::DriveIgnore => "drive-ignore",
             Self::DriveLateAck => "drive-late-ack",
             Self::DriveOverspeed => "drive-overspeed",
+            Self::DriveOvercurrent => "drive-overcurrent",
+            Self::DriveEncoder => "drive-encoder",
+            Self::AirdataFault => "airdata-fault",
             Self::BusOff => "bus-off",
             Self::TunnelSurge => "tunnel-surge",
             Self::FlutterOnset => "flutter-onset",
@@ -148,8 +160,10 @@ impl FaultKind {
             NodeSilent | NodeReboot | FrameDrop | FrameDuplicate | FrameReorder | FrameDelay
             | BusOff => TargetRule::AnyNode,
             SensorStuck | SensorSaturate | SensorNoise => TargetRule::Channel,
-            DriveIgnore | DriveLateAck | DriveOverspeed => TargetRule::Fixed(RigNode::Drive),
-            TunnelSurge => TargetRule::Fixed(RigNode::Tunnel),
+            DriveIgnore | DriveLateAck | DriveOverspeed | DriveOvercurrent | DriveEncoder => {
+                TargetRule::Fixed(RigNode::Drive)
+            }
+            TunnelSurge | AirdataFault => TargetRule::Fixed(RigNode::Tunnel),
             FlutterOnset => TargetRule::Plant,
         }
     }

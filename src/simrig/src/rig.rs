@@ -15,7 +15,7 @@ use gustrig_rig::can::ipc_bus::IpcBus;
 use gustrig_rig::can::virtual_bus::{PortId, VirtualBus};
 
 use crate::daq::{ChannelFaults, Daq};
-use crate::drive::{Drive, DriveParams};
+use crate::drive::{Drive, DriveFailures, DriveParams};
 use crate::error::SimError;
 use crate::faults::{FaultKind, FaultSchedule, FaultTarget, RigNode};
 use crate::nmt::Nmt;
@@ -444,10 +444,15 @@ impl VirtualRig {
         self.apply_reboots(t);
         self.apply_bus_off(t);
         let dt = self.plant.dt_s();
-        let runaway = self
-            .active(FaultKind::DriveOverspeed, RigNode::Drive, t)
-            .map(|e| e.magnitude_or(20.0));
-        self.drive.step(t, dt, runaway);
+        let drive = RigNode::Drive;
+        let failures = DriveFailures {
+            runaway_accel: self
+                .active(FaultKind::DriveOverspeed, drive, t)
+                .map(|e| e.magnitude_or(20.0)),
+            overcurrent: self.active(FaultKind::DriveOvercurrent, drive, t).is_some(),
+            encoder: self.active(FaultKind::DriveEncoder, drive, t).is_some(),
+        };
+        self.drive.step(t, dt, failures);
         let surge: f64 = self
             .schedule
             .active(FaultKind::TunnelSurge, t)
@@ -581,8 +586,9 @@ impl VirtualRig {
             }
             RigNode::Tunnel => {
                 if counter.is_multiple_of(gustrig_frames::timing::TUNNEL_SYNC_DIVIDER) {
-                    let frame =
-                        Self::encode(node, Frame::TunnelStatus(self.tunnel.status(counter)))?;
+                    let airdata_fault = self.active(FaultKind::AirdataFault, node, t).is_some();
+                    let status = self.tunnel.status(counter, airdata_fault);
+                    let frame = Self::encode(node, Frame::TunnelStatus(status))?;
                     self.queue(node, t + self.timing.tunnel_latency_ns, frame);
                 }
             }

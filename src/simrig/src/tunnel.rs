@@ -80,7 +80,7 @@ impl Tunnel {
         self.airspeed_mps
     }
 
-    pub fn status(&self, sync_counter: u8) -> TunnelStatus {
+    pub fn status(&self, sync_counter: u8, airdata_fault: bool) -> TunnelStatus {
         let t = T_NOMINAL_K + self.temperature.value;
         let p = P_NOMINAL_PA + self.pressure.value;
         let u = self.airspeed_mps;
@@ -89,7 +89,7 @@ impl Tunnel {
             dynamic_pressure_pa: (0.5 * p / (R_AIR * t) * u * u).clamp(0.0, 6553.0),
             static_pressure_pa: p.clamp(40_000.0, 105_000.0),
             temperature_k: t.clamp(223.2, 427.8),
-            airdata_fault: false,
+            airdata_fault,
             sync_block: TunnelStatus::sync_block_for(sync_counter),
         }
     }

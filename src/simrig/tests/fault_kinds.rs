@@ -343,3 +343,57 @@ fn flutter_onset() {
     let late = rms(1250 * MS..1400 * MS);
     assert!(late > 5.0 * before, "body accel rms {before} -> {late}");
 }
+
+#[test]
+fn drive_overcurrent() {
+    let sim = run(&entry("drive-overcurrent", "", ""), 2500 * MS);
+    let st = sim.drive_status();
+    let first = st
+        .iter()
+        .find(|s| s.1.faults.overcurrent)
+        .expect("overcurrent reported");
+    assert!(inside(first.0) || first.0 >= AT, "at {}", first.0);
+    assert_eq!(first.1.state, DriveState::Fault);
+    assert!(
+        st.iter()
+            .filter(|s| s.0 < AT)
+            .all(|s| !s.1.faults.overcurrent)
+    );
+    let end = st.last().expect("status").1;
+    assert!(end.faults.overcurrent, "latched after the window");
+    assert!(end.speed_rev_per_s < 0.05, "quick-stopped");
+}
+
+#[test]
+fn drive_encoder() {
+    let sim = run(&entry("drive-encoder", "", ""), 2500 * MS);
+    let st = sim.drive_status();
+    let during: Vec<_> = st.iter().filter(|s| inside(s.0)).collect();
+    assert!(!during.is_empty());
+    assert!(
+        during
+            .iter()
+            .all(|s| s.1.faults.encoder && s.1.speed_rev_per_s == 0.0)
+    );
+    assert!(during.iter().all(|s| s.1.state == DriveState::Fault));
+    let before = st.iter().rfind(|s| s.0 < AT).expect("before").1;
+    assert!(before.speed_rev_per_s > 1.0, "was turning: {before:?}");
+    assert!(st.last().expect("status").1.faults.encoder, "latched");
+}
+
+#[test]
+fn airdata_fault() {
+    let sim = run(&entry("airdata-fault", "", ""), 1500 * MS);
+    let flags = sim.decoded(id::TUNNEL_STATUS, |f| match f {
+        Frame::TunnelStatus(s) => Some(s.airdata_fault),
+        _ => None,
+    });
+    assert!(flags.iter().filter(|s| inside(s.0)).all(|s| s.1));
+    assert!(flags.iter().filter(|s| inside(s.0)).count() > 2);
+    assert!(
+        flags
+            .iter()
+            .filter(|s| s.0 < AT || s.0 > UNTIL + 10 * MS)
+            .all(|s| !s.1)
+    );
+}

@@ -47,9 +47,22 @@ pub enum Phase {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case", tag = "trip")]
 pub enum Trip {
-    ChannelStale { channel: u8 },
-    HeartbeatLost { node: u8 },
-    UnexpectedBootUp { node: u8 },
+    ChannelStale {
+        channel: u8,
+    },
+    /// The DAQ's self-test flags a channel an interlock watches (root displacement, tip
+    /// acceleration): that interlock is blind.
+    SensorFault {
+        channel: u8,
+    },
+    /// The tunnel's air data failed its self-test: the flutter-margin interlock is blind.
+    AirdataFault,
+    HeartbeatLost {
+        node: u8,
+    },
+    UnexpectedBootUp {
+        node: u8,
+    },
     DriveAckTimeout,
     DriveFault,
     BusOff,
@@ -62,7 +75,9 @@ pub enum Trip {
     LoopOverruns,
     LoggerFailure,
     OperatorAbort,
-    EmergencyStop { source_node: u8 },
+    EmergencyStop {
+        source_node: u8,
+    },
 }
 
 impl Trip {
@@ -72,6 +87,11 @@ impl Trip {
                 "channel {} stale",
                 CHANNELS.get(usize::from(*channel)).copied().unwrap_or("?")
             ),
+            Trip::SensorFault { channel } => format!(
+                "channel {} flagged faulty by the DAQ",
+                CHANNELS.get(usize::from(*channel)).copied().unwrap_or("?")
+            ),
+            Trip::AirdataFault => "tunnel air data failed its self-test".into(),
             Trip::HeartbeatLost { node } => format!("heartbeat of node 0x{node:02X} lost"),
             Trip::UnexpectedBootUp { node } => format!("node 0x{node:02X} rebooted"),
             Trip::DriveAckTimeout => "drive did not acknowledge the command in time".into(),
@@ -115,8 +135,15 @@ pub enum Event {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PreArmFailure {
-    NodeNotOperational { node: u8 },
+    NodeNotOperational {
+        node: u8,
+    },
     NoFreshSamples,
+    /// An interlock channel is flagged faulty by the DAQ.
+    SensorFault {
+        channel: u8,
+    },
+    AirdataFault,
     Latched,
 }
 

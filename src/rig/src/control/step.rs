@@ -89,6 +89,7 @@ pub struct Controller {
     fault_mask: u8,
     airspeed_mps: f64,
     airspeed_tick: Option<u64>,
+    airdata_fault: bool,
     drive_speed: f64,
     cylinder_angle: f64,
     drive_state: DriveState,
@@ -127,6 +128,7 @@ impl Controller {
             fault_mask: 0,
             airspeed_mps: 0.0,
             airspeed_tick: None,
+            airdata_fault: false,
             drive_speed: 0.0,
             cylinder_angle: 0.0,
             drive_state: DriveState::Disabled,
@@ -212,6 +214,7 @@ impl Controller {
                 Frame::TunnelStatus(t) => {
                     self.airspeed_mps = t.airspeed_mps;
                     self.airspeed_tick = Some(self.tick);
+                    self.airdata_fault = t.airdata_fault;
                 }
                 Frame::Heartbeat(h) => self.heartbeat(h),
                 Frame::EmergencyStop(EmergencyStop { source_node, .. }) => {
@@ -263,6 +266,14 @@ impl Controller {
         }
         if self.sample_tick[..5].iter().any(|t| t.is_none()) {
             return Err(PreArmFailure::NoFreshSamples);
+        }
+        for ch in [0u8, 2] {
+            if self.fault_mask & (1 << ch) != 0 {
+                return Err(PreArmFailure::SensorFault { channel: ch });
+            }
+        }
+        if self.airdata_fault {
+            return Err(PreArmFailure::AirdataFault);
         }
         Ok(())
     }
@@ -319,6 +330,15 @@ impl Controller {
             || self.saturated_mask & 1 != 0
         {
             self.trip_now(Trip::RootDisplacementLimit);
+        }
+        // Channels 0 and 2 feed the displacement and acceleration interlocks above.
+        for ch in [0u8, 2] {
+            if self.fault_mask & (1 << ch) != 0 {
+                self.trip_now(Trip::SensorFault { channel: ch });
+            }
+        }
+        if self.airdata_fault {
+            self.trip_now(Trip::AirdataFault);
         }
         if self.drive_speed.abs() > self.limits.max_rsc_speed_rev_per_s {
             self.trip_now(Trip::RscOverspeed);
