@@ -16,9 +16,13 @@ pub fn detrend_mean(x: &[f64]) -> Vec<f64> {
     x.iter().map(|v| v - m).collect()
 }
 
-/// In-place iterative radix-2 FFT; `re.len()` must be a power of two.
+/// In-place iterative radix-2 FFT; `re.len()` must be a power of two. Twiddles come from one
+/// table (a sin_cos per butterfly would cost more than the butterflies).
 fn fft_pow2(re: &mut [f64], im: &mut [f64]) {
     let n = re.len();
+    if n < 2 {
+        return;
+    }
     let mut j = 0;
     for i in 1..n {
         let mut bit = n >> 1;
@@ -32,12 +36,18 @@ fn fft_pow2(re: &mut [f64], im: &mut [f64]) {
             im.swap(i, j);
         }
     }
+    let (tw_c, tw_s): (Vec<f64>, Vec<f64>) = (0..n / 2)
+        .map(|k| {
+            let (s, c) = (-2.0 * PI * k as f64 / n as f64).sin_cos();
+            (c, s)
+        })
+        .unzip();
     let mut len = 2;
     while len <= n {
-        let ang = -2.0 * PI / len as f64;
+        let stride = n / len;
         for start in (0..n).step_by(len) {
             for k in 0..len / 2 {
-                let (s, c) = (ang * k as f64).sin_cos();
+                let (c, s) = (tw_c[k * stride], tw_s[k * stride]);
                 let (a, b) = (start + k, start + k + len / 2);
                 let tr = re[b] * c - im[b] * s;
                 let ti = re[b] * s + im[b] * c;
@@ -51,8 +61,62 @@ fn fft_pow2(re: &mut [f64], im: &mut [f64]) {
     }
 }
 
+/// Discrete Fourier transform of a real signal of any length: radix-2 directly, other
+/// lengths (a 10 s record at 256 Hz is 2560 samples) by Bluestein's chirp-z algorithm on a
+/// power-of-two convolution, O(n log n) either way.
+fn dft(x: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let n = x.len();
+    if n.is_power_of_two() {
+        let mut re = x.to_vec();
+        let mut im = vec![0.0; n];
+        fft_pow2(&mut re, &mut im);
+        return (re, im);
+    }
+    // Chirp w_k = exp(-i pi k^2 / n); k^2 mod 2n keeps the angle exact for long records.
+    let chirp: Vec<(f64, f64)> = (0..n)
+        .map(|k| {
+            let k2 = (k as u128 * k as u128 % (2 * n as u128)) as f64;
+            let (s, c) = (-PI * k2 / n as f64).sin_cos();
+            (c, s)
+        })
+        .collect();
+    let m = (2 * n - 1).next_power_of_two();
+    let (mut ar, mut ai) = (vec![0.0; m], vec![0.0; m]);
+    for (k, (&v, &(c, s))) in x.iter().zip(&chirp).enumerate() {
+        ar[k] = v * c;
+        ai[k] = v * s;
+    }
+    let (mut br, mut bi) = (vec![0.0; m], vec![0.0; m]);
+    for (k, &(c, s)) in chirp.iter().enumerate() {
+        br[k] = c;
+        bi[k] = -s;
+        if k > 0 {
+            br[m - k] = c;
+            bi[m - k] = -s;
+        }
+    }
+    fft_pow2(&mut ar, &mut ai);
+    fft_pow2(&mut br, &mut bi);
+    // Pointwise product, then the inverse transform as a forward one of the conjugate.
+    for k in 0..m {
+        let (r, i) = (ar[k] * br[k] - ai[k] * bi[k], ar[k] * bi[k] + ai[k] * br[k]);
+        ar[k] = r;
+        ai[k] = -i;
+    }
+    fft_pow2(&mut ar, &mut ai);
+    let inv_m = 1.0 / m as f64;
+    let mut re = vec![0.0; n];
+    let mut im = vec![0.0; n];
+    for (k, &(c, s)) in chirp.iter().enumerate() {
+        let (yr, yi) = (ar[k] * inv_m, -ai[k] * inv_m);
+        re[k] = yr * c - yi * s;
+        im[k] = yr * s + yi * c;
+    }
+    (re, im)
+}
+
 /// Single-sided amplitude spectrum: (frequencies Hz, amplitude in signal units), so that a
-/// sinusoid of amplitude A shows a peak of A. Lengths that are not a power of two use a DFT.
+/// sinusoid of amplitude A shows a peak of A.
 pub fn amplitude_spectrum(x: &[f64], sample_rate_hz: f64) -> (Vec<f64>, Vec<f64>) {
     let n = x.len();
     if n < 2 {
@@ -72,26 +136,6 @@ pub fn amplitude_spectrum(x: &[f64], sample_rate_hz: f64) -> (Vec<f64>, Vec<f64>
         a.push(scale * (re[k] * re[k] + im[k] * im[k]).sqrt() / n as f64);
     }
     (f, a)
-}
-
-fn dft(x: &[f64]) -> (Vec<f64>, Vec<f64>) {
-    let n = x.len();
-    if n.is_power_of_two() {
-        let mut re = x.to_vec();
-        let mut im = vec![0.0; n];
-        fft_pow2(&mut re, &mut im);
-        return (re, im);
-    }
-    let mut re = vec![0.0; n];
-    let mut im = vec![0.0; n];
-    for k in 0..n {
-        for (t, v) in x.iter().enumerate() {
-            let ang = -2.0 * PI * (k * t % n) as f64 / n as f64;
-            re[k] += v * ang.cos();
-            im[k] += v * ang.sin();
-        }
-    }
-    (re, im)
 }
 
 /// Frequency of the largest non-DC spectral line.
@@ -170,12 +214,27 @@ mod tests {
         assert!((var - 0.5).abs() < 1e-9, "{var}");
     }
 
+    /// Bluestein and radix-2 against the textbook O(n^2) sum, to 1e-9 of the largest line.
     #[test]
-    fn dft_matches_fft() {
-        let x: Vec<f64> = (0..12).map(|i| ((i * 7) % 5) as f64).collect();
-        let (_, a) = amplitude_spectrum(&x, 1.0);
-        let mut y = x.clone();
-        y.extend(std::iter::repeat_n(0.0, 4));
-        assert_eq!(a.len(), 7);
+    fn fast_transforms_match_the_direct_sum() {
+        for n in [1usize, 2, 3, 12, 16, 100, 1000, 2560] {
+            let x: Vec<f64> = (0..n)
+                .map(|i| ((i * 7) % 5) as f64 + (0.3 * i as f64).sin())
+                .collect();
+            let (re, im) = dft(&x);
+            let mut worst = 0.0f64;
+            let mut peak = 0.0f64;
+            for k in 0..n {
+                let (mut r, mut m) = (0.0, 0.0);
+                for (t, v) in x.iter().enumerate() {
+                    let ang = -2.0 * PI * ((k * t) % n) as f64 / n as f64;
+                    r += v * ang.cos();
+                    m += v * ang.sin();
+                }
+                peak = peak.max(r.hypot(m));
+                worst = worst.max((re[k] - r).hypot(im[k] - m));
+            }
+            assert!(worst <= 1e-9 * peak.max(1.0), "n = {n}: {worst:e} of {peak}");
+        }
     }
 }
