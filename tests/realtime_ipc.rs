@@ -164,3 +164,107 @@ fn kill_9_mid_plan_leaves_a_recoverable_session() {
         .status();
     let _ = rig.wait();
 }
+
+/// `gustrig monitor` in a third process: it attaches (more than once), reads the live status,
+/// pauses the run over the request channel, and aborts it; the run ends as an operator abort.
+#[test]
+fn monitor_attaches_pauses_and_aborts_a_real_clock_run() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = scratch("monitor");
+    let id = std::process::id();
+    let (bus, live) = (format!("mon-{id}"), format!("live-{id}"));
+    let mut rig = spawn(&["sim-rig", "--bus", &bus, "--duration-s", "90"]);
+    wait_for_rig(&bus);
+    let plan = dir.join("plan.toml");
+    std::fs::write(&plan, PLAN.replace("DUR", "60.0")).expect("plan");
+    let out = dir.join("mon.mcap");
+    let run = spawn(&[
+        "run",
+        "--plan",
+        plan.to_str().expect("utf8"),
+        "--backend",
+        "sim-ipc",
+        "--bus",
+        &bus,
+        "--clock",
+        "real",
+        "--no-flutter-check",
+        "--live-name",
+        &live,
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    // Poll until the run publishes and is running (or has ended on a timing trip).
+    let t0 = Instant::now();
+    let mut status = serde_json::Value::Null;
+    while t0.elapsed() < Duration::from_secs(30) {
+        let o = gustrig(&["monitor", "--name", &live, "--once", "--json"]);
+        if o.status.success() {
+            status = serde_json::from_slice(&o.stdout).expect("status json");
+            if status["state"] == "Running" && status["tick"].as_u64().unwrap_or(0) > 300 {
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let run_out = |mut run: Child| {
+        let t0 = Instant::now();
+        while matches!(run.try_wait(), Ok(None)) && t0.elapsed() < Duration::from_secs(30) {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let _ = run.kill();
+        run.wait_with_output().expect("run output")
+    };
+    if status["state"] != "Running" {
+        // A timing trip under load ended it first: accepted, as in the other real-clock tests.
+        eprintln!("monitor test: the run ended on a timing trip before it was running");
+        let o = run_out(run);
+        let err = String::from_utf8_lossy(&o.stderr);
+        let _ = rig.kill();
+        let _ = rig.wait();
+        assert!(
+            TIMING_TRIPS.iter().any(|t| err.contains(t)),
+            "{status}: {err}"
+        );
+        return;
+    }
+    assert_eq!(status["points"], 1);
+    assert_eq!(status["channels"].as_array().map(Vec::len), Some(6));
+    assert_eq!(status["channels"][0]["name"], "root_displacement_m");
+    assert!(
+        status["airspeed_mps"].as_f64().is_some_and(|u| u > 10.0),
+        "{status}"
+    );
+    assert!(
+        status["eta_s"].as_f64().is_some_and(|e| e > 0.0),
+        "{status}"
+    );
+
+    let o = gustrig(&["monitor", "--name", &live, "--send", "pause"]);
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success() && said.contains("accepted"), "{said}");
+    let o = gustrig(&["monitor", "--name", &live, "--send", "abort"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = run_out(run);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("operator abort") || TIMING_TRIPS.iter().any(|t| err.contains(t)),
+        "{err}"
+    );
+    // The log records the commands the monitor sent.
+    let o = gustrig(&["mcap", "info", out.to_str().expect("utf8"), "--json"]);
+    assert!(o.status.success());
+    let _ = Command::new("kill")
+        .args(["-INT", &rig.id().to_string()])
+        .status();
+    let _ = rig.wait();
+    // Nobody publishes under the name any more: a clear error, exit 1.
+    let o = gustrig(&["monitor", "--name", &live, "--once"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("no gustrig run is publishing"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -8,6 +8,7 @@ mod exit;
 mod gust_spec;
 mod mcap_cmd;
 mod model_cmd;
+mod monitor;
 mod recover;
 mod replay;
 mod report;
@@ -51,6 +52,8 @@ enum Command {
     Run(run::RunArgs),
     /// The virtual rig as its own real-time process on the iceoryx2 bus.
     SimRig(sim_rig::SimRigArgs),
+    /// Live view of a real-clock run (another process), with pause, resume and abort.
+    Monitor(monitor::MonitorArgs),
     /// Inspect session logs.
     Mcap {
         #[command(subcommand)]
@@ -89,6 +92,7 @@ fn main() {
         Command::Run(a) => run::run(a),
         Command::Mcap { command } => mcap_cmd::run(command),
         Command::SimRig(a) => sim_rig::run(a),
+        Command::Monitor(a) => monitor::run(a),
         Command::Report(a) => report::run(a),
         Command::Recover(a) => recover::run(a),
         Command::Replay(a) => replay::run(a),

@@ -19,3 +19,24 @@ pub fn watch_ctrl_c(stop: Arc<AtomicBool>) {
         stop.store(true, Ordering::SeqCst);
     });
 }
+
+/// Enter on the terminal resumes a run waiting at an operator prompt ("set the bi-beam to
+/// 9.7 cm"). A closed or redirected stdin ends the watcher without sending anything.
+pub fn enter_resumes(operator: Arc<std::sync::atomic::AtomicU8>) {
+    use std::io::IsTerminal;
+    if !std::io::stdin().is_terminal() {
+        return;
+    }
+    let Some(resume) =
+        gustrig_session::live::command_code(gustrig_rig::control::OperatorCommand::Resume)
+    else {
+        return;
+    };
+    std::thread::spawn(move || {
+        let mut line = String::new();
+        while matches!(std::io::stdin().read_line(&mut line), Ok(n) if n > 0) {
+            operator.store(resume, Ordering::SeqCst);
+            line.clear();
+        }
+    });
+}

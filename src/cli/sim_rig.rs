@@ -66,6 +66,15 @@ pub fn run(a: SimRigArgs) -> CmdResult {
             s2.store(true, Ordering::SeqCst);
         });
     }
+    // Hardware is never starved by a compiler on the same machine; the stand-in should not be
+    // either. One priority below the controller's loop, on any CPU.
+    let rt = &cfg.realtime;
+    let knobs = gustrig_session::rt_knobs::apply(&gustrig_session::rt_knobs::KnobRequest {
+        sched_fifo_priority: rt.sched_fifo_priority.saturating_sub(1),
+        lock_memory: rt.lock_memory,
+        cpu_affinity: Vec::new(),
+    });
+    eprintln!("virtual rig real-time knobs: {knobs}");
     eprintln!("virtual rig on bus `{}` (Ctrl-C stops it)", a.bus);
     let report = gustrig_simrig::run_realtime_with(&cfg, faults, a.seed, &opts, &a.bus, &stop)
         .map_err(|e| runtime(anyhow!("{e}")))?;

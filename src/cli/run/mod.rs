@@ -45,6 +45,12 @@ pub struct RunArgs {
     /// Skip the predicted-flutter pre-arm check (virtual rig rehearsals only).
     #[arg(long)]
     pub no_flutter_check: bool,
+    /// Real clock: publish live telemetry under this name for `gustrig monitor --name NAME`.
+    #[arg(long, value_name = "NAME", default_value = "gustrig")]
+    pub live_name: String,
+    /// Real clock: publish no live telemetry.
+    #[arg(long)]
+    pub no_live: bool,
 }
 
 pub fn run(a: RunArgs) -> CmdResult {
@@ -139,25 +145,49 @@ fn run_real(a: &RunArgs, cfg: &RigConfig, plan: &TestPlan) -> CmdResult {
     };
     let limits = limits_for(cfg, plan, a.no_flutter_check)?;
     let rt = &cfg.realtime;
-    // Requested knobs are recorded with their outcome, never silently ignored.
-    let knobs = format!(
-        "requested sched_fifo_priority={} lock_memory={} cpu_affinity={:?}; applied: none (not implemented yet: the loop runs at normal priority)",
+    let knobs = gustrig_session::rt_knobs::KnobRequest {
+        sched_fifo_priority: rt.sched_fifo_priority,
+        lock_memory: rt.lock_memory,
+        cpu_affinity: rt.cpu_affinity.clone(),
+    };
+    let requested = format!(
+        "requested sched_fifo_priority={} lock_memory={} cpu_affinity={:?}",
         rt.sched_fifo_priority, rt.lock_memory, rt.cpu_affinity
     );
-    eprintln!("real-time knobs: {knobs}");
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     crate::signals::watch_ctrl_c(stop.clone());
+    let operator = std::sync::Arc::new(std::sync::atomic::AtomicU8::new(0));
+    crate::signals::enter_resumes(operator.clone());
     let spec = gustrig_session::RealtimeSpec {
         limits,
         out: &a.out,
         rig_text: read_text(&a.rig),
         plan_text: read_text(&a.plan),
         backend_name: a.backend.clone(),
-        metadata: vec![("realtime".into(), knobs)],
+        metadata: vec![("realtime".into(), requested)],
+        knobs,
+        live_name: (!a.no_live).then(|| a.live_name.clone()),
     };
-    let (outcome, late) = gustrig_session::run_realtime(cfg, plan, spec, backend.as_mut(), &stop)
-        .context("real-time run")
-        .map_err(runtime)?;
+    if !a.no_live {
+        eprintln!(
+            "live telemetry: `gustrig monitor --name {}` (pause, resume, abort)",
+            a.live_name
+        );
+    }
+    let (outcome, late) =
+        gustrig_session::run_realtime(cfg, plan, spec, backend.as_mut(), &stop, operator)
+            .context("real-time run")
+            .map_err(runtime)?;
+    if let Some(k) = &late.knobs {
+        println!(
+            "real-time knobs: {k}{}",
+            if k.all_applied() {
+                ""
+            } else {
+                " (the run went on without them)"
+            }
+        );
+    }
     println!("{}", outcome.table);
     if let Some(cpu) = late.loop_cpu_percent {
         println!("control loop thread CPU: {cpu:.2} % of one core");

@@ -234,7 +234,10 @@ mod tests {
                 peak = peak.max(r.hypot(m));
                 worst = worst.max((re[k] - r).hypot(im[k] - m));
             }
-            assert!(worst <= 1e-9 * peak.max(1.0), "n = {n}: {worst:e} of {peak}");
+            assert!(
+                worst <= 1e-9 * peak.max(1.0),
+                "n = {n}: {worst:e} of {peak}"
+            );
         }
     }
 }

@@ -18,6 +18,12 @@ pub enum SessionError {
     Config(#[from] gustrig_config::ConfigError),
     #[error("encoding a log record: {0}")]
     Json(#[from] serde_json::Error),
+    #[error("live telemetry '{name}': could not {op}: {detail}")]
+    Live {
+        name: String,
+        op: &'static str,
+        detail: String,
+    },
     #[error("thread: {0}")]
     Thread(String),
     #[error(

@@ -3,8 +3,11 @@
 //! and collects the per-point results. The binary and the simulation tests share it.
 
 mod error;
+pub mod live;
+pub mod live_tracker;
 pub mod realtime_runner;
 pub mod results;
+pub mod rt_knobs;
 pub mod virtual_runner;
 
 pub use error::SessionError;

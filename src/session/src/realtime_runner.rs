@@ -5,7 +5,8 @@
 //! never waits for them. Overruns are counted and whole missed periods skipped, never burst.
 
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use std::sync::mpsc::{TrySendError, sync_channel};
 use std::time::{Duration, Instant};
 
@@ -19,7 +20,10 @@ use gustrig_rig::control::{
 use gustrig_telemetry::{LogItem, Logger, SessionInfo, SessionWriter, Topic};
 
 use crate::error::SessionError;
+use crate::live::{LiveServer, command_code, command_of};
+use crate::live_tracker::LiveTracker;
 use crate::results::Results;
+use crate::rt_knobs::{KnobReport, KnobRequest};
 use crate::virtual_runner::{Outcome, attach_session_files, frame_json, predictor_for};
 
 #[derive(Debug)]
@@ -29,8 +33,12 @@ pub struct RealtimeSpec<'a> {
     pub rig_text: Vec<u8>,
     pub plan_text: Vec<u8>,
     pub backend_name: String,
-    /// Extra session metadata (real-time knobs requested and their outcome).
+    /// Extra session metadata.
     pub metadata: Vec<(String, String)>,
+    /// Real-time knobs to apply to the loop thread (outcomes recorded in the session).
+    pub knobs: KnobRequest,
+    /// Publish live telemetry and serve operator requests under this name.
+    pub live_name: Option<String>,
 }
 
 /// Lateness of the loop's wake-ups: a fixed histogram (10 µs bins up to 100 ms), so
@@ -44,6 +52,8 @@ pub struct Lateness {
     pub missed_periods: u64,
     /// CPU used by the loop thread as a share of one core over the run.
     pub loop_cpu_percent: Option<f64>,
+    /// What the OS granted of the requested real-time knobs.
+    pub knobs: Option<KnobReport>,
 }
 
 const LATE_BINS: usize = 10_000;
@@ -58,6 +68,7 @@ impl Default for Lateness {
             overruns: 0,
             missed_periods: 0,
             loop_cpu_percent: None,
+            knobs: None,
         }
     }
 }
@@ -117,13 +128,16 @@ fn thread_cpu_s() -> Option<f64> {
 }
 
 /// Runs the plan against `backend` in real time until it completes, trips or `stop` is set
-/// (Ctrl-C: an operator abort that stops the excitation, never a kill).
+/// (Ctrl-C: an operator abort that stops the excitation, never a kill). `operator` carries a
+/// command from the shell (a monitor's request, Enter at a prompt) as its wire code
+/// (`live::command_code`); the loop takes it at the next tick.
 pub fn run_realtime(
     cfg: &RigConfig,
     plan: &TestPlan,
     spec: RealtimeSpec<'_>,
     backend: &mut dyn CanBackend,
     stop: &AtomicBool,
+    operator_cmd: Arc<AtomicU8>,
 ) -> Result<(Outcome, Lateness), SessionError> {
     let wall = Instant::now();
     let mut info = SessionInfo::default();
@@ -150,10 +164,25 @@ pub fn run_realtime(
     let mut predictor = predictor_for(cfg, plan)?;
     let ph = h.clone();
     let segments = plan.segments.clone();
+    let mut tracker = LiveTracker::new(plan);
+    let live_name = spec.live_name.clone();
+    let (ready_tx, ready_rx) = sync_channel::<Result<(), SessionError>>(1);
+    let pending = operator_cmd.clone();
     let pthread = std::thread::Builder::new()
         .name("gustrig-predictor".into())
         .spawn(move || {
             let mut results = Results::default();
+            // iceoryx2 ports stay on the thread that made them.
+            let live = match live_name.as_deref().map(LiveServer::open).transpose() {
+                Ok(l) => {
+                    let _ = ready_tx.send(Ok(()));
+                    l
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err(e));
+                    return results;
+                }
+            };
             for item in prx {
                 let (rec, ev) = (item.rec, item.event);
                 let mut batch = Vec::with_capacity(12);
@@ -196,7 +225,11 @@ pub fn run_realtime(
                     }
                 }
                 ph.try_log(LogItem::Batch(batch));
-                let Ok(pred) = predictor.on_tick(&rec) else {
+                let pred = predictor.on_tick(&rec).ok();
+                if let Some(live) = &live {
+                    serve_live(live, &mut tracker, &item, pred.as_ref(), &segments, &pending);
+                }
+                let Some(pred) = pred else {
                     continue;
                 };
                 if let Ok(data) = serde_json::to_vec(&pred) {
@@ -226,6 +259,25 @@ pub fn run_realtime(
             results
         })
         .map_err(|e| SessionError::Thread(e.to_string()))?;
+    let live_ready = ready_rx
+        .recv()
+        .unwrap_or_else(|_| Err(SessionError::Thread("the predictor thread ended".into())));
+    if let Err(e) = live_ready {
+        drop(ptx);
+        let _ = pthread.join();
+        drop(h);
+        let _ = logger.finish();
+        return Err(e);
+    }
+
+    // After the helper threads exist, so that they keep the normal policy and any CPU.
+    let knobs = crate::rt_knobs::apply(&spec.knobs);
+    let mut entries = std::collections::BTreeMap::new();
+    entries.insert("realtime_knobs_applied".to_string(), knobs.to_string());
+    h.try_log(LogItem::Metadata {
+        name: "realtime".into(),
+        entries,
+    });
 
     let mut controller = Controller::new(plan, spec.limits.clone());
     let mut frames: Vec<RawFrame> = Vec::with_capacity(256);
@@ -275,9 +327,12 @@ pub fn run_realtime(
         while let Some(e) = backend.poll_events() {
             events.push(e);
         }
+        let shell_cmd = command_of(operator_cmd.swap(0, Ordering::Relaxed));
         let operator = if stop.load(Ordering::Relaxed) && !stop_sent {
             stop_sent = true;
             OperatorCommand::Abort
+        } else if let Some(c) = shell_cmd {
+            c
         } else {
             match controller.state() {
                 SupervisorState::Safe if tick >= 128 && tick.is_multiple_of(64) => {
@@ -343,6 +398,7 @@ pub fn run_realtime(
     if let (Some(a), Some(b)) = (cpu_start, thread_cpu_s()) {
         late.loop_cpu_percent = Some(100.0 * (b - a) / loop_wall_s.max(1e-9));
     }
+    late.knobs = Some(knobs);
     drop(ptx);
     let results = pthread
         .join()
@@ -365,4 +421,49 @@ pub fn run_realtime(
         },
         late,
     ))
+}
+
+/// The live side of one tick, on the consumer thread: the operator's status at 32 Hz (and on
+/// every event), events as text, and any operator request handed to the loop.
+fn serve_live(
+    live: &LiveServer,
+    tracker: &mut LiveTracker,
+    item: &LoopItem,
+    pred: Option<&gustrig_rig::predictor::Prediction>,
+    segments: &[gustrig_rig::control::plan::Segment],
+    pending: &AtomicU8,
+) {
+    let rec = &item.rec;
+    let status = tracker.on_tick(rec, pred);
+    if rec.tick.is_multiple_of(8) || item.event.is_some() {
+        live.publish_status(status);
+    }
+    if let Some(e) = item.event {
+        let text = match e {
+            Event::Tripped { trip } => format!("TRIP: {}", trip.describe()),
+            Event::PromptWaiting { segment } => {
+                let prompt = segments
+                    .get(segment as usize)
+                    .and_then(|s| s.prompt.clone())
+                    .unwrap_or_default();
+                eprintln!(
+                    "PROMPT (point {}): {prompt} -- press Enter here, or `gustrig monitor --send resume`",
+                    segment + 1
+                );
+                format!("PROMPT: {prompt}")
+            }
+            other => format!("{other:?}"),
+        };
+        live.publish_event(rec.tick, &text);
+    }
+    if item.operator != OperatorCommand::None {
+        live.publish_event(rec.tick, &format!("operator: {:?}", item.operator));
+    }
+    let state = format!("{:?}", rec.state);
+    if let Some(cmd) = live.poll_request(&state)
+        && let Some(code) = command_code(cmd)
+    {
+        pending.store(code, Ordering::Relaxed);
+        live.publish_event(rec.tick, &format!("monitor requested {cmd:?}"));
+    }
 }

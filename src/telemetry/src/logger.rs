@@ -22,6 +22,12 @@ pub enum LogItem {
         media_type: String,
         data: Vec<u8>,
     },
+    /// A metadata record written during the run (outcomes known only once it started, such
+    /// as the real-time knobs); readers merge every metadata record.
+    Metadata {
+        name: String,
+        entries: std::collections::BTreeMap<String, String>,
+    },
     /// Several messages in one queue slot: a tick's frames, record and prediction travel
     /// together, which cuts the queue's synchronisation cost per message.
     Batch(Vec<(Topic, u64, Vec<u8>)>),
@@ -131,6 +137,7 @@ fn run(
                 media_type,
                 data,
             } => w.attach(&name, &media_type, &data),
+            LogItem::Metadata { name, entries } => w.metadata(&name, entries),
             LogItem::Batch(items) => items
                 .into_iter()
                 .try_for_each(|(topic, t, data)| w.write(topic, t, &data)),

@@ -180,6 +180,18 @@ impl SessionWriter {
         res.map_err(|e| self.fail(e))
     }
 
+    pub fn metadata(
+        &mut self,
+        name: &str,
+        metadata: BTreeMap<String, String>,
+    ) -> Result<(), TelemetryError> {
+        let r = self.writer()?.write_metadata(&mcap::records::Metadata {
+            name: name.to_owned(),
+            metadata,
+        });
+        r.map_err(|e| self.fail(e))
+    }
+
     pub fn flush(&mut self) -> Result<(), TelemetryError> {
         let res = self.writer()?.flush();
         res.map_err(|e| self.fail(e))

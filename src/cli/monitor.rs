@@ -1,0 +1,260 @@
+//! `gustrig monitor`: the operator's live view of a real-clock run, in another process. It
+//! attaches to the run's iceoryx2 services and detaches without the run noticing; commands
+//! (pause, resume, abort) go over the run's request channel and are answered.
+
+use std::io::{IsTerminal, Write};
+use std::time::{Duration, Instant};
+
+use anyhow::anyhow;
+use clap::{Args, ValueEnum};
+use gustrig_rig::control::{CHANNELS, OperatorCommand};
+use gustrig_session::live::{LiveClient, LiveStatus, text_of};
+use serde_json::json;
+
+use crate::exit::{CmdResult, runtime};
+
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum SendArg {
+    Pause,
+    Resume,
+    Abort,
+}
+
+impl SendArg {
+    fn command(self) -> OperatorCommand {
+        match self {
+            Self::Pause => OperatorCommand::Pause,
+            Self::Resume => OperatorCommand::Resume,
+            Self::Abort => OperatorCommand::Abort,
+        }
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct MonitorArgs {
+    /// The run's --live-name.
+    #[arg(long, default_value = "gustrig")]
+    pub name: String,
+    /// Print one status and exit.
+    #[arg(long)]
+    pub once: bool,
+    /// With --once: one JSON object (units in field names; null where there is no value).
+    #[arg(long)]
+    pub json: bool,
+    /// Send one operator command, print the run's answer and exit.
+    #[arg(long, value_enum)]
+    pub send: Option<SendArg>,
+    /// How long to wait for the run's first status or answer.
+    #[arg(long, default_value_t = 5.0)]
+    pub timeout_s: f64,
+}
+
+fn finite(v: f64) -> serde_json::Value {
+    if v.is_finite() { json!(v) } else { json!(null) }
+}
+
+fn status_json(s: &LiveStatus) -> serde_json::Value {
+    let channels: Vec<_> = CHANNELS
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            json!({
+                "name": name,
+                "value": finite(s.values[i]),
+                "rms_1s": finite(s.rms_1s[i]),
+                "predicted": finite(s.predicted[i]),
+                "predicted_rms_1s": finite(s.predicted_rms_1s[i]),
+            })
+        })
+        .collect();
+    json!({
+        "tick": s.tick,
+        "time_s": s.time_ns as f64 * 1e-9,
+        "state": text_of(&s.state),
+        "phase": text_of(&s.phase),
+        "point": s.segment + 1,
+        "points": s.segments,
+        "label": text_of(&s.label),
+        "progress_fraction": finite(s.progress),
+        "eta_s": finite(s.eta_s),
+        "airspeed_mps": finite(s.airspeed_mps),
+        "target_airspeed_mps": finite(s.target_airspeed_mps),
+        "gust_frequency_hz": finite(s.gust_frequency_hz),
+        "recording": s.recording != 0,
+        "prompt_waiting": s.prompt_waiting != 0,
+        "trip": text_of(&s.trip),
+        "channels": channels,
+    })
+}
+
+fn fmt_value(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:>12.4e}")
+    } else {
+        format!("{:>12}", "-")
+    }
+}
+
+fn render(s: &LiveStatus, events: &[String]) -> String {
+    let mut out = String::new();
+    let eta = if s.eta_s.is_finite() {
+        format!("{}:{:02}", (s.eta_s / 60.0) as u64, (s.eta_s % 60.0) as u64)
+    } else {
+        "-".into()
+    };
+    out.push_str(&format!(
+        "gustrig monitor  t = {:.1} s  state {}  phase {}{}\n",
+        s.time_ns as f64 * 1e-9,
+        text_of(&s.state),
+        text_of(&s.phase),
+        if s.recording != 0 {
+            "  [recording]"
+        } else {
+            ""
+        }
+    ));
+    let width = 40usize;
+    let done = ((s.progress.clamp(0.0, 1.0)) * width as f64) as usize;
+    out.push_str(&format!(
+        "point {}/{}  {}\n[{}{}] {:5.1} %  ETA {eta}\n",
+        s.segment + 1,
+        s.segments,
+        text_of(&s.label),
+        "#".repeat(done),
+        ".".repeat(width - done),
+        100.0 * s.progress,
+    ));
+    out.push_str(&format!(
+        "airspeed {:.2} m/s (target {:.2})  gust {:.2} Hz\n\n",
+        s.airspeed_mps, s.target_airspeed_mps, s.gust_frequency_hz
+    ));
+    out.push_str(&format!(
+        "{:<26}{:>12}{:>12}{:>12}{:>12}\n",
+        "channel", "value", "rms 1 s", "predicted", "pred rms"
+    ));
+    for (i, name) in CHANNELS.iter().enumerate() {
+        out.push_str(&format!(
+            "{name:<26}{}{}{}{}\n",
+            fmt_value(s.values[i]),
+            fmt_value(s.rms_1s[i]),
+            fmt_value(s.predicted[i]),
+            fmt_value(s.predicted_rms_1s[i])
+        ));
+    }
+    let trip = text_of(&s.trip);
+    if !trip.is_empty() {
+        out.push_str(&format!("\nTRIPPED: {trip}\n"));
+    }
+    out.push_str("\nrecent events:\n");
+    for e in events {
+        out.push_str(&format!("  {e}\n"));
+    }
+    out.push_str(
+        "\ncommands: p + Enter pause, r + Enter resume, a + Enter abort; Ctrl-C detaches\n",
+    );
+    out
+}
+
+pub fn run(a: MonitorArgs) -> CmdResult {
+    if !(a.timeout_s.is_finite() && a.timeout_s > 0.0) {
+        return Err(crate::exit::bad_input(anyhow!(
+            "--timeout-s {}: expected a positive number of seconds",
+            a.timeout_s
+        )));
+    }
+    let timeout = Duration::from_secs_f64(a.timeout_s);
+    let client = LiveClient::attach(&a.name).map_err(runtime)?;
+    if let Some(cmd) = a.send {
+        let reply = client.request(cmd.command(), timeout).map_err(runtime)?;
+        let state = text_of(&reply.state);
+        if reply.accepted == 1 {
+            println!("{cmd:?} accepted (state {state})");
+            return Ok(());
+        }
+        return Err(runtime(anyhow!(
+            "{cmd:?} refused by the run (state {state})"
+        )));
+    }
+    if a.once {
+        let s = client.wait_status(timeout).map_err(runtime)?;
+        if a.json {
+            println!("{}", status_json(&s));
+        } else {
+            print!("{}", render(&s, &[]));
+        }
+        return Ok(());
+    }
+    watch(&client, timeout)
+}
+
+/// The live view until the run ends or goes quiet; line commands on stdin.
+fn watch(client: &LiveClient, timeout: Duration) -> CmdResult {
+    let (cmd_tx, cmd_rx) = std::sync::mpsc::channel::<OperatorCommand>();
+    if std::io::stdin().is_terminal() {
+        std::thread::spawn(move || {
+            let mut line = String::new();
+            while matches!(std::io::stdin().read_line(&mut line), Ok(n) if n > 0) {
+                let c = match line.trim() {
+                    "p" => Some(OperatorCommand::Pause),
+                    "r" => Some(OperatorCommand::Resume),
+                    "a" => Some(OperatorCommand::Abort),
+                    _ => None,
+                };
+                if let Some(c) = c
+                    && cmd_tx.send(c).is_err()
+                {
+                    return;
+                }
+                line.clear();
+            }
+        });
+    }
+    let mut last: Option<LiveStatus> = None;
+    let mut last_seen = Instant::now();
+    let mut events: Vec<String> = Vec::new();
+    let tty = std::io::stdout().is_terminal();
+    loop {
+        if let Some(s) = client.latest_status().map_err(runtime)? {
+            last = Some(s);
+            last_seen = Instant::now();
+        }
+        for e in client.events().map_err(runtime)? {
+            events.push(format!(
+                "t = {:.2} s  {}",
+                e.tick as f64 / 256.0,
+                text_of(&e.text)
+            ));
+        }
+        let keep = events.len().saturating_sub(8);
+        events.drain(..keep);
+        while let Ok(c) = cmd_rx.try_recv() {
+            let note = match client.request(c, timeout) {
+                Ok(r) if r.accepted == 1 => format!("{c:?} accepted"),
+                Ok(_) => format!("{c:?} refused"),
+                Err(e) => format!("{c:?}: {e}"),
+            };
+            events.push(note);
+        }
+        if let Some(s) = &last {
+            let view = render(s, &events);
+            let mut out = std::io::stdout().lock();
+            if tty {
+                let _ = write!(out, "\x1b[2J\x1b[H");
+            }
+            let _ = write!(out, "{view}");
+            let _ = out.flush();
+            let state = text_of(&s.state);
+            if matches!(state.as_str(), "Complete" | "Latched") {
+                println!("run ended: {state}");
+                return Ok(());
+            }
+        }
+        if last_seen.elapsed() > timeout {
+            return Err(runtime(anyhow!(
+                "no status for {:.1} s: the run ended or was stopped",
+                timeout.as_secs_f64()
+            )));
+        }
+        std::thread::sleep(Duration::from_millis(250));
+    }
+}
