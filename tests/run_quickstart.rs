@@ -102,3 +102,29 @@ fn bad_plan_is_rejected_with_exit_2() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("point[0].frequencies_hz = 0"), "{err}");
 }
+
+/// Pre-arm: a log that cannot be written stops the run before anything moves (exit 1),
+/// naming the path; nothing is left behind.
+#[test]
+fn unwritable_log_is_refused_before_the_run() {
+    let missing = std::env::temp_dir().join(format!("gustrig-absent-{}", std::process::id()));
+    let out = missing.join("s.mcap");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_gustrig"))
+        .args([
+            "run",
+            "--plan",
+            "rig-config/plans/quickstart.toml",
+            "--out",
+            out.to_str().expect("utf8"),
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run gustrig");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("pre-arm") && err.contains("gustrig-absent"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}

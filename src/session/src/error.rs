@@ -24,6 +24,8 @@ pub enum SessionError {
         op: &'static str,
         detail: String,
     },
+    #[error("pre-arm: session log {path}: {what}")]
+    PreArm { path: String, what: String },
     #[error("thread: {0}")]
     Thread(String),
     #[error(

@@ -5,6 +5,7 @@
 mod error;
 pub mod live;
 pub mod live_tracker;
+pub mod preflight;
 pub mod realtime_runner;
 pub mod results;
 pub mod rt_knobs;

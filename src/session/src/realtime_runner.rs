@@ -110,6 +110,10 @@ struct LoopItem {
     overrun: bool,
 }
 
+/// Rig time a real-clock run may take beyond the plan's nominal length (tunnel changes,
+/// prompts) before it is called stuck; the log's disk estimate includes it.
+const REALTIME_ALLOWANCE_S: f64 = 300.0;
+
 /// Frames per tick the loop consumes (normal traffic is 4–6); the rest wait for the next tick,
 /// so what the step saw and what the log holds are always the same frames.
 const MAX_RX: usize = 64;
@@ -140,6 +144,7 @@ pub fn run_realtime(
     operator_cmd: Arc<AtomicU8>,
 ) -> Result<(Outcome, Lateness), SessionError> {
     let wall = Instant::now();
+    crate::preflight::check(spec.out, plan, REALTIME_ALLOWANCE_S)?;
     let mut info = SessionInfo::default();
     for (k, v) in [
         ("gustrig_version", env!("CARGO_PKG_VERSION").to_string()),
@@ -292,7 +297,7 @@ pub fn run_realtime(
     let mut overrun_pending = false;
     let mut trip = None;
     let mut stop_sent = false;
-    let max_ticks = ((plan.nominal_duration_s() + 300.0) * 256.0) as u64;
+    let max_ticks = ((plan.nominal_duration_s() + REALTIME_ALLOWANCE_S) * 256.0) as u64;
     loop {
         let deadline = start + period * u32::try_from(slot).unwrap_or(u32::MAX);
         let now = Instant::now();

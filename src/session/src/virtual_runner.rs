@@ -131,6 +131,11 @@ pub fn run_virtual(
     } = spec;
     let mut observer = observer;
     let wall = Instant::now();
+    crate::preflight::check(
+        out,
+        plan,
+        120.0 + plan.segments.len() as f64 * SEGMENT_ALLOWANCE_TICKS as f64 / 256.0,
+    )?;
     let first = plan
         .segments
         .iter()
