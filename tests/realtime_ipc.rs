@@ -178,6 +178,7 @@ fn monitor_attaches_pauses_and_aborts_a_real_clock_run() {
     let plan = dir.join("plan.toml");
     std::fs::write(&plan, PLAN.replace("DUR", "60.0")).expect("plan");
     let out = dir.join("mon.mcap");
+    let dump = dir.join("mon.log");
     let run = spawn(&[
         "run",
         "--plan",
@@ -191,6 +192,8 @@ fn monitor_attaches_pauses_and_aborts_a_real_clock_run() {
         "--no-flutter-check",
         "--live-name",
         &live,
+        "--candump",
+        dump.to_str().expect("utf8"),
         "--out",
         out.to_str().expect("utf8"),
     ]);
@@ -252,9 +255,14 @@ fn monitor_attaches_pauses_and_aborts_a_real_clock_run() {
         err.contains("operator abort") || TIMING_TRIPS.iter().any(|t| err.contains(t)),
         "{err}"
     );
-    // The log records the commands the monitor sent.
-    let o = gustrig(&["mcap", "info", out.to_str().expect("utf8"), "--json"]);
-    assert!(o.status.success());
+    // The candump capture beside the log decodes with the DBC's messages.
+    let o = gustrig(&["can", "decode", dump.to_str().expect("utf8")]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        text.contains("DAQ_SAMPLE_A") && text.contains("SYNC"),
+        "{text:.400}"
+    );
     let _ = Command::new("kill")
         .args(["-INT", &rig.id().to_string()])
         .status();

@@ -51,6 +51,9 @@ pub struct RunArgs {
     /// Real clock: publish no live telemetry.
     #[arg(long)]
     pub no_live: bool,
+    /// Real clock: also capture the bus (every frame received and sent) in candump format.
+    #[arg(long, value_name = "FILE.log")]
+    pub candump: Option<PathBuf>,
 }
 
 pub fn run(a: RunArgs) -> CmdResult {
@@ -74,6 +77,11 @@ pub fn run(a: RunArgs) -> CmdResult {
     if a.clock != ClockArg::Virtual {
         return Err(bad_input(anyhow!(
             "--backend sim runs on the virtual clock; use --backend sim-ipc with `gustrig sim-rig` for real time"
+        )));
+    }
+    if a.candump.is_some() {
+        return Err(bad_input(anyhow!(
+            "--candump captures a real-clock bus; on the virtual clock the session log's /can/rx and /can/tx topics hold every frame"
         )));
     }
     let faults = match &a.faults {
@@ -167,6 +175,7 @@ fn run_real(a: &RunArgs, cfg: &RigConfig, plan: &TestPlan) -> CmdResult {
         metadata: vec![("realtime".into(), requested)],
         knobs,
         live_name: (!a.no_live).then(|| a.live_name.clone()),
+        candump: a.candump.clone(),
     };
     if !a.no_live {
         eprintln!(

@@ -39,6 +39,8 @@ pub struct RealtimeSpec<'a> {
     pub knobs: KnobRequest,
     /// Publish live telemetry and serve operator requests under this name.
     pub live_name: Option<String>,
+    /// Also capture every frame received and sent in candump format (`candump -L`).
+    pub candump: Option<std::path::PathBuf>,
 }
 
 /// Lateness of the loop's wake-ups: a fixed histogram (10 µs bins up to 100 ms), so
@@ -173,15 +175,23 @@ pub fn run_realtime(
     let live_name = spec.live_name.clone();
     let (ready_tx, ready_rx) = sync_channel::<Result<(), SessionError>>(1);
     let pending = operator_cmd.clone();
+    let candump_path = spec.candump.clone();
+    let iface = spec.backend_name.clone();
     let pthread = std::thread::Builder::new()
         .name("gustrig-predictor".into())
         .spawn(move || {
             let mut results = Results::default();
+            let mut progress = Progress::default();
             // iceoryx2 ports stay on the thread that made them.
-            let live = match live_name.as_deref().map(LiveServer::open).transpose() {
-                Ok(l) => {
+            let opened = live_name
+                .as_deref()
+                .map(LiveServer::open)
+                .transpose()
+                .and_then(|l| Ok((l, candump_path.as_deref().map(Capture::create).transpose()?)));
+            let (live, mut capture) = match opened {
+                Ok(x) => {
                     let _ = ready_tx.send(Ok(()));
-                    l
+                    x
                 }
                 Err(e) => {
                     let _ = ready_tx.send(Err(e));
@@ -230,9 +240,14 @@ pub fn run_realtime(
                     }
                 }
                 ph.try_log(LogItem::Batch(batch));
+                if let Some(c) = capture.as_mut() {
+                    c.write(&item, &iface);
+                }
                 let pred = predictor.on_tick(&rec).ok();
+                let status = tracker.on_tick(&rec, pred.as_ref());
+                progress.show(status);
                 if let Some(live) = &live {
-                    serve_live(live, &mut tracker, &item, pred.as_ref(), &segments, &pending);
+                    serve_live(live, status, &item, &segments, &pending);
                 }
                 let Some(pred) = pred else {
                     continue;
@@ -260,6 +275,9 @@ pub fn run_realtime(
                         });
                     }
                 }
+            }
+            if let Some(c) = capture.take() {
+                c.finish();
             }
             results
         })
@@ -432,14 +450,12 @@ pub fn run_realtime(
 /// every event), events as text, and any operator request handed to the loop.
 fn serve_live(
     live: &LiveServer,
-    tracker: &mut LiveTracker,
+    status: &crate::live::LiveStatus,
     item: &LoopItem,
-    pred: Option<&gustrig_rig::predictor::Prediction>,
     segments: &[gustrig_rig::control::plan::Segment],
     pending: &AtomicU8,
 ) {
     let rec = &item.rec;
-    let status = tracker.on_tick(rec, pred);
     if rec.tick.is_multiple_of(8) || item.event.is_some() {
         live.publish_status(status);
     }
@@ -470,5 +486,101 @@ fn serve_live(
     {
         pending.store(code, Ordering::Relaxed);
         live.publish_event(rec.tick, &format!("monitor requested {cmd:?}"));
+    }
+}
+
+/// candump capture of the bus beside the MCAP log, written on the consumer thread. Stamps are
+/// wall-clock (as candump's): the run's start plus the loop's monotonic time of the tick.
+struct Capture {
+    path: std::path::PathBuf,
+    out: std::io::BufWriter<std::fs::File>,
+    epoch_ns: u64,
+    error: Option<std::io::Error>,
+}
+
+impl Capture {
+    fn create(path: &Path) -> Result<Self, SessionError> {
+        let file = std::fs::File::create(path).map_err(|e| SessionError::PreArm {
+            path: path.display().to_string(),
+            what: format!("the candump capture cannot be created: {e}"),
+        })?;
+        let epoch_ns = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64);
+        Ok(Self {
+            path: path.to_path_buf(),
+            out: std::io::BufWriter::new(file),
+            epoch_ns,
+            error: None,
+        })
+    }
+
+    fn write(&mut self, item: &LoopItem, iface: &str) {
+        if self.error.is_some() {
+            return;
+        }
+        // Received frames carry the sender's stamp (another process's clock on the iceoryx2
+        // bus); the capture stamps them with the tick that took them, on our clock.
+        let rx = item
+            .rx
+            .iter()
+            .filter_map(|(_, f)| f.map(|f| (item.now_ns, f)));
+        let tx = item.tx.iter().flatten().map(|f| (item.now_ns, *f));
+        for (t, frame) in rx.chain(tx) {
+            let record = gustrig_rig::can::candump::LogRecord {
+                timestamp_ns: self.epoch_ns + t,
+                iface: iface.to_owned(),
+                frame,
+            };
+            if let Err(e) = gustrig_rig::can::candump::write_record(&mut self.out, &record) {
+                self.error = Some(e);
+                return;
+            }
+        }
+    }
+
+    fn finish(mut self) {
+        use std::io::Write;
+        let flushed = self.out.flush();
+        if let Some(e) = self.error.or(flushed.err()) {
+            eprintln!(
+                "warning: candump capture {} incomplete: {e}",
+                self.path.display()
+            );
+        }
+    }
+}
+
+/// The operator's progress line on stderr: at each new point and every 10 s of rig time.
+#[derive(Debug, Default)]
+struct Progress {
+    segment: Option<(u32, String)>,
+    last_tick: u64,
+}
+
+impl Progress {
+    fn show(&mut self, s: &crate::live::LiveStatus) {
+        let state = crate::live::text_of(&s.state);
+        if !matches!(state.as_str(), "Running" | "Holding") {
+            return;
+        }
+        let key = (s.segment, crate::live::text_of(&s.label));
+        let new_point = self.segment.as_ref() != Some(&key);
+        if !new_point && s.tick < self.last_tick + 2560 {
+            return;
+        }
+        self.last_tick = s.tick;
+        let eta = s.eta_s.max(0.0);
+        eprintln!(
+            "[{:7.1} s] point {}/{} {}: {:4.1} % of the plan, ETA {}:{:02}",
+            s.time_ns as f64 * 1e-9,
+            s.segment + 1,
+            s.segments,
+            key.1,
+            100.0 * s.progress,
+            (eta / 60.0) as u64,
+            (eta % 60.0) as u64
+        );
+        self.segment = Some(key);
     }
 }
