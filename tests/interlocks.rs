@@ -88,6 +88,11 @@ fn every_fault_trips_its_interlock() {
             &["tip_flap_accel_mps2 flagged faulty"],
         ),
         (
+            "loop-stall",
+            "[[fault]]\nat_s = 12.0\nduration_s = 0.1\nkind = \"loop-stall\"\n",
+            &["consecutive loop overruns"],
+        ),
+        (
             "bus-off",
             "[[fault]]\nat_s = 12.0\nkind = \"bus-off\"\nnode = \"daq\"\n",
             &["stale", "heartbeat of node 0x10"],

@@ -264,11 +264,26 @@ pub fn run_virtual(
                 )?,
             );
         }
+        // A `loop-stall` fault rehearses missed deadlines; logged like a real overrun so that
+        // replay feeds it back.
+        let overrun = rig
+            .schedule()
+            .active(gustrig_simrig::FaultKind::LoopStall, now)
+            .next()
+            .is_some();
+        if overrun {
+            log(
+                &mut batch,
+                Topic::Event,
+                now,
+                serde_json::to_vec(&serde_json::json!({"tick": tick, "overrun": true}))?,
+            );
+        }
         let outputs = controller.step(&TickInputs {
             frames: &frames,
             bus_events: &events,
             operator,
-            overrun: false,
+            overrun,
             logger_failed: h.failed(),
         });
         for f in outputs.tx.iter().flatten() {

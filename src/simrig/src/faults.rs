@@ -106,10 +106,13 @@ pub enum FaultKind {
     TunnelSurge,
     /// Negative damping on the first torsion mode, ramped in over 1 s.
     FlutterOnset,
+    /// The controller's own loop misses its deadlines: on the virtual clock the runner reports
+    /// an overrun on every tick of the window (rehearses the overrun interlock).
+    LoopStall,
 }
 
 impl FaultKind {
-    pub const ALL: [FaultKind; 18] = [
+    pub const ALL: [FaultKind; 19] = [
         Self::NodeSilent,
         Self::NodeReboot,
         Self::FrameDrop,
@@ -128,6 +131,7 @@ impl FaultKind {
         Self::BusOff,
         Self::TunnelSurge,
         Self::FlutterOnset,
+        Self::LoopStall,
     ];
 
     #[must_use]
@@ -151,6 +155,7 @@ impl FaultKind {
             Self::BusOff => "bus-off",
             Self::TunnelSurge => "tunnel-surge",
             Self::FlutterOnset => "flutter-onset",
+            Self::LoopStall => "loop-stall",
         }
     }
 
@@ -165,6 +170,7 @@ impl FaultKind {
             }
             TunnelSurge | AirdataFault => TargetRule::Fixed(RigNode::Tunnel),
             FlutterOnset => TargetRule::Plant,
+            LoopStall => TargetRule::Controller,
         }
     }
 }
@@ -184,6 +190,8 @@ enum TargetRule {
     Fixed(RigNode),
     /// Neither `node` nor `channel`.
     Plant,
+    /// Neither: the controller's host, which the runner (not the rig) acts out.
+    Controller,
 }
 
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -193,6 +201,8 @@ pub enum FaultTarget {
     Channel(String),
     /// The truth plant itself.
     Plant,
+    /// The controller's loop (acted out by the runner).
+    Controller,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -435,7 +445,8 @@ fn parse_entry(index: usize, t: &toml::Table) -> Result<FaultEntry, FaultError> 
         ));
     }
 
-    let target = match kind.target_rule() {
+    let rule = kind.target_rule();
+    let target = match rule {
         TargetRule::AnyNode => {
             if channel.is_some() {
                 return Err(err(
@@ -482,20 +493,26 @@ fn parse_entry(index: usize, t: &toml::Table) -> Result<FaultEntry, FaultError> 
             }
             FaultTarget::Node(only)
         }
-        TargetRule::Plant => {
+        TargetRule::Plant | TargetRule::Controller => {
+            let on = if matches!(rule, TargetRule::Plant) {
+                "the truth plant"
+            } else {
+                "the controller's loop"
+            };
             if node.is_some() {
-                return Err(err(
-                    "node",
-                    format!("{kind} acts on the truth plant; remove `node`"),
-                ));
+                return Err(err("node", format!("{kind} acts on {on}; remove `node`")));
             }
             if channel.is_some() {
                 return Err(err(
                     "channel",
-                    format!("{kind} acts on the truth plant; remove `channel`"),
+                    format!("{kind} acts on {on}; remove `channel`"),
                 ));
             }
-            FaultTarget::Plant
+            if matches!(rule, TargetRule::Plant) {
+                FaultTarget::Plant
+            } else {
+                FaultTarget::Controller
+            }
         }
     };
     Ok(FaultEntry {
