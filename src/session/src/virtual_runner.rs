@@ -198,8 +198,8 @@ pub fn run_virtual(
     attach_session_files(&h, rig_text, plan_text);
 
     let mut controller = Controller::new(plan, limits);
-    let mut predictor = predictor_for(cfg, plan)?;
-    let mut results = Results::default();
+    let stage = PredictorStage::spawn(predictor_for(cfg, plan)?, h.clone())?;
+    let mut stage_ticks: Vec<StageTick> = Vec::with_capacity(8);
     let mut frames: Vec<RawFrame> = Vec::with_capacity(256);
     let mut events = Vec::with_capacity(16);
     let mut tunnel_setpoint = start_u;
@@ -297,15 +297,8 @@ pub fn run_virtual(
             tunnel_setpoint = rec.target_airspeed_mps;
             rig.set_tunnel_setpoint_mps(tunnel_setpoint);
         }
-        let pred = predictor.on_tick(&rec)?;
         log(&mut batch, Topic::Tick, now, serde_json::to_vec(&rec)?);
-        log(
-            &mut batch,
-            Topic::Prediction,
-            now,
-            serde_json::to_vec(&pred)?,
-        );
-        results.on_tick(&rec, Some(&pred));
+        let mut finished = None;
         if let Some(obs) = observer.as_mut() {
             obs(&rec, outputs.event.as_ref());
         }
@@ -338,14 +331,13 @@ pub fn run_virtual(
                     .get(segment as usize)
                     .map(|s| s.label.clone())
                     .unwrap_or_default();
-                if let Some(r) = results.finish_segment(segment, &label) {
-                    log(&mut batch, Topic::PointResult, now, serde_json::to_vec(r)?);
-                }
+                finished = Some((segment, label));
             }
         }
+        stage_ticks.push(StageTick { rec, finished });
         // A batch every 8 ticks (31 ms of rig time) keeps queue traffic low.
         if tick.is_multiple_of(8) {
-            flush_batch(&h, &mut batch);
+            stage.send(std::mem::take(&mut batch), std::mem::take(&mut stage_ticks))?;
         }
         match controller.state() {
             SupervisorState::Complete => break,
@@ -364,7 +356,8 @@ pub fn run_virtual(
             });
         }
     }
-    flush_batch(&h, &mut batch);
+    stage.send(batch, stage_ticks)?;
+    let results = stage.finish()?;
     drop(h);
     logger.finish()?;
     Ok(Outcome {
@@ -375,4 +368,70 @@ pub fn run_virtual(
         results,
         final_state: controller.state(),
     })
+}
+
+/// One tick as the predictor stage needs it.
+struct StageTick {
+    rec: TickRecord,
+    /// The point that ended at this tick, with its label.
+    finished: Option<(u32, String)>,
+}
+
+/// The predictor on its own thread, so that on two cores the truth plant and the predictor
+/// (the two models) run side by side. It receives every 8 ticks the loop's messages and
+/// records, appends predictions and point results, and hands the batch to the logger: one
+/// producer in tick order, so the log's message order stays deterministic.
+struct PredictorStage {
+    tx: std::sync::mpsc::SyncSender<(Batch, Vec<StageTick>)>,
+    thread: std::thread::JoinHandle<Result<Results, SessionError>>,
+}
+
+impl PredictorStage {
+    fn spawn(mut predictor: Predictor, h: LoggerHandle) -> Result<Self, SessionError> {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<(Batch, Vec<StageTick>)>(64);
+        let thread = std::thread::Builder::new()
+            .name("gustrig-predictor".into())
+            .spawn(move || {
+                let mut results = Results::default();
+                for (mut batch, ticks) in rx {
+                    for t in ticks {
+                        let pred = predictor.on_tick(&t.rec)?;
+                        let now = t.rec.time_ns;
+                        log(
+                            &mut batch,
+                            Topic::Prediction,
+                            now,
+                            serde_json::to_vec(&pred)?,
+                        );
+                        results.on_tick(&t.rec, Some(&pred));
+                        if let Some((segment, label)) = t.finished
+                            && let Some(r) = results.finish_segment(segment, &label)
+                        {
+                            log(&mut batch, Topic::PointResult, now, serde_json::to_vec(r)?);
+                        }
+                    }
+                    flush_batch(&h, &mut batch);
+                }
+                Ok(results)
+            })
+            .map_err(|e| SessionError::Thread(e.to_string()))?;
+        Ok(Self { tx, thread })
+    }
+
+    /// A closed channel means the stage failed: its error comes out of `finish`.
+    fn send(&self, batch: Batch, ticks: Vec<StageTick>) -> Result<(), SessionError> {
+        if self.tx.send((batch, ticks)).is_err() {
+            return Err(SessionError::Thread(
+                "the predictor stage stopped (its error follows at the end of the run)".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    fn finish(self) -> Result<Results, SessionError> {
+        drop(self.tx);
+        self.thread
+            .join()
+            .map_err(|_| SessionError::Thread("the predictor thread panicked".into()))?
+    }
 }
