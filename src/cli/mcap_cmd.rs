@@ -37,14 +37,16 @@ pub fn run(c: McapCommand) -> CmdResult {
                 "{:<28} {:<22} {:>9} {:>12} {:>12}",
                 "topic", "schema", "messages", "start_s", "end_s"
             );
+            let secs =
+                |t: Option<u64>| t.map_or("-".to_string(), |t| format!("{:.3}", t as f64 * 1e-9));
             for c in &s.channels {
                 println!(
-                    "{:<28} {:<22} {:>9} {:>12.3} {:>12.3}",
+                    "{:<28} {:<22} {:>9} {:>12} {:>12}",
                     c.topic,
                     c.schema,
                     c.messages,
-                    c.first_log_time_ns as f64 * 1e-9,
-                    c.last_log_time_ns as f64 * 1e-9
+                    secs(c.first_log_time_ns),
+                    secs(c.last_log_time_ns)
                 );
             }
             println!("attachments: {}", s.attachments.join(", "));

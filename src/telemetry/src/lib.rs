@@ -13,8 +13,10 @@ pub mod schema;
 pub mod writer;
 
 pub use logger::{LogItem, Logger, LoggerHandle};
-pub use messages::{MessageRef, SessionMessages, read_messages, visit_messages};
-pub use reader::{ChannelInfo, SessionSummary, read_summary};
+pub use messages::{
+    MessageRef, SessionMessages, read_messages, read_messages_bytes, visit_messages,
+};
+pub use reader::{ChannelInfo, SessionSummary, read_summary, read_summary_bytes};
 pub use recover::{RecoverReport, recover, recover_bytes};
 pub use schema::{SESSION_SCHEMA_VERSION, Topic};
 pub use writer::{SessionInfo, SessionWriter, TelemetryError};

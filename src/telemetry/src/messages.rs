@@ -53,13 +53,29 @@ fn visit_all(
     attachment: &mut dyn FnMut(String, Vec<u8>),
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<BTreeMap<String, String>, TelemetryError> {
-    let p = path.display().to_string();
     let bytes = read_file(path)?;
+    visit_bytes(
+        &bytes,
+        &path.display().to_string(),
+        visit,
+        attachment,
+        progress,
+    )
+}
+
+fn visit_bytes(
+    bytes: &[u8],
+    name: &str,
+    visit: &mut dyn FnMut(MessageRef<'_>),
+    attachment: &mut dyn FnMut(String, Vec<u8>),
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<BTreeMap<String, String>, TelemetryError> {
+    let p = name.to_string();
     let mut topics: BTreeMap<u16, String> = BTreeMap::new();
     let mut metadata = BTreeMap::new();
     let mut unknown_channel = 0u64;
     let st = scan::scan(
-        &bytes,
+        bytes,
         &mut |item| match item {
             Item::Channel(c) => {
                 topics.entry(c.id).or_insert(c.topic);
@@ -79,28 +95,25 @@ fn visit_all(
         progress,
     )
     .map_err(|_| TelemetryError::NotMcap { path: p.clone() })?;
-    if st.damaged() || unknown_channel > 0 {
-        let mut why = st.notes.clone();
-        if st.chunks_damaged > 0 {
-            why.push(format!("{} damaged chunk(s)", st.chunks_damaged));
-        }
-        if unknown_channel > 0 {
-            why.push(format!("{unknown_channel} message(s) on unknown channels"));
-        }
-        return Err(TelemetryError::Damaged {
-            path: p,
-            message: why.join("; "),
-        });
+    if let Some(message) = st.damage(unknown_channel) {
+        return Err(TelemetryError::Damaged { path: p, message });
     }
     Ok(metadata)
 }
 
 /// Reads a whole complete session into memory, grouped by topic.
 pub fn read_messages(path: &Path) -> Result<SessionMessages, TelemetryError> {
+    let bytes = read_file(path)?;
+    read_messages_bytes(&bytes, &path.display().to_string())
+}
+
+/// The in-memory core of [`read_messages`]: `name` labels errors.
+pub fn read_messages_bytes(bytes: &[u8], name: &str) -> Result<SessionMessages, TelemetryError> {
     let mut topics: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
     let mut attachments = Vec::new();
-    let metadata = visit_all(
-        path,
+    let metadata = visit_bytes(
+        bytes,
+        name,
         &mut |m| {
             topics
                 .entry(m.topic.to_string())

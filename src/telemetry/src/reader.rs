@@ -1,78 +1,128 @@
-//! Reading sessions: channel summary (`gustrig mcap info`) and message iteration, tolerant of
-//! files whose writer died (a linear read over the closed chunks).
+//! Session summary (`gustrig mcap info`): channels with their schemas, message counts and time
+//! ranges, attachments and metadata, from one linear pass of the tolerant scan. It trusts no
+//! size field (so a corrupted file is an error, never a huge allocation or a panic) and needs
+//! no summary section, but it refuses a damaged file rather than summarising part of it.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
+use crate::scan::{self, Item};
 use crate::writer::TelemetryError;
 
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ChannelInfo {
+    pub id: u16,
     pub topic: String,
+    /// Empty for a schemaless channel.
     pub schema: String,
+    pub schema_encoding: String,
+    pub schema_bytes: u64,
     pub message_encoding: String,
     pub messages: u64,
-    pub first_log_time_ns: u64,
-    pub last_log_time_ns: u64,
+    /// None while the channel has no message.
+    pub first_log_time_ns: Option<u64>,
+    pub last_log_time_ns: Option<u64>,
 }
 
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SessionSummary {
+    pub file_bytes: u64,
+    /// From the session metadata; None for a file this crate did not write.
+    pub session_schema_version: Option<u32>,
+    /// Every channel the file defines, by id, including those without messages.
     pub channels: Vec<ChannelInfo>,
     pub messages: u64,
     pub attachments: Vec<String>,
     pub metadata: BTreeMap<String, String>,
 }
 
-/// Reads every message (linear scan), so it also works on files without a summary section.
+/// Reads the whole file; see [`read_summary_bytes`].
 pub fn read_summary(path: &Path) -> Result<SessionSummary, TelemetryError> {
     let p = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|source| TelemetryError::Io {
         path: p.clone(),
         source,
     })?;
+    read_summary_bytes(&bytes, &p)
+}
+
+struct SchemaInfo {
+    name: String,
+    encoding: String,
+    bytes: u64,
+}
+
+/// The in-memory core of [`read_summary`]: `name` labels errors. A file that is cut off or
+/// damaged anywhere in its data section is [`TelemetryError::Damaged`], naming where.
+pub fn read_summary_bytes(bytes: &[u8], name: &str) -> Result<SessionSummary, TelemetryError> {
+    let mut schemas: BTreeMap<u16, SchemaInfo> = BTreeMap::new();
     let mut chans: BTreeMap<u16, ChannelInfo> = BTreeMap::new();
-    let stream = mcap::MessageStream::new(&bytes).map_err(|source| TelemetryError::Mcap {
-        path: p.clone(),
-        source,
-    })?;
-    let mut total = 0;
-    for m in stream {
-        let m = m.map_err(|source| TelemetryError::Mcap {
-            path: p.clone(),
-            source,
-        })?;
-        total += 1;
-        let e = chans.entry(m.channel.id).or_insert_with(|| ChannelInfo {
-            topic: m.channel.topic.clone(),
-            schema: m
-                .channel
-                .schema
-                .as_ref()
-                .map(|s| s.name.clone())
-                .unwrap_or_default(),
-            message_encoding: m.channel.message_encoding.clone(),
-            messages: 0,
-            first_log_time_ns: m.log_time,
-            last_log_time_ns: m.log_time,
-        });
-        e.messages += 1;
-        e.first_log_time_ns = e.first_log_time_ns.min(m.log_time);
-        e.last_log_time_ns = e.last_log_time_ns.max(m.log_time);
-    }
     let mut attachments = Vec::new();
     let mut metadata = BTreeMap::new();
-    if let Ok(Some(summary)) = mcap::Summary::read(&bytes) {
-        for a in &summary.attachment_indexes {
-            attachments.push(a.name.clone());
-        }
-        for mi in &summary.metadata_indexes {
-            if let Ok(md) = mcap::read::metadata(&bytes, mi) {
-                metadata.extend(md.metadata);
+    let mut total = 0u64;
+    let mut unknown_channel = 0u64;
+    let st = scan::scan(
+        bytes,
+        &mut |item| match item {
+            Item::Schema {
+                id,
+                name,
+                encoding,
+                data,
+            } => {
+                schemas.entry(id).or_insert(SchemaInfo {
+                    name,
+                    encoding,
+                    bytes: data.len() as u64,
+                });
             }
-        }
+            Item::Channel(c) => {
+                // Chunks repeat channel records; the first one defines the channel.
+                chans.entry(c.id).or_insert_with(|| {
+                    let s = schemas.get(&c.schema_id);
+                    ChannelInfo {
+                        id: c.id,
+                        topic: c.topic,
+                        schema: s.map(|s| s.name.clone()).unwrap_or_default(),
+                        schema_encoding: s.map(|s| s.encoding.clone()).unwrap_or_default(),
+                        schema_bytes: s.map_or(0, |s| s.bytes),
+                        message_encoding: c.message_encoding,
+                        messages: 0,
+                        first_log_time_ns: None,
+                        last_log_time_ns: None,
+                    }
+                });
+            }
+            Item::Message { header, .. } => match chans.get_mut(&header.channel_id) {
+                Some(c) => {
+                    total += 1;
+                    c.messages += 1;
+                    let t = header.log_time;
+                    c.first_log_time_ns = Some(c.first_log_time_ns.map_or(t, |f| f.min(t)));
+                    c.last_log_time_ns = Some(c.last_log_time_ns.map_or(t, |l| l.max(t)));
+                }
+                None => unknown_channel += 1,
+            },
+            Item::Attachment { header, .. } => attachments.push(header.name),
+            Item::Metadata(m) => metadata.extend(m.metadata),
+        },
+        &mut |_, _| {},
+    )
+    .map_err(|_| TelemetryError::NotMcap {
+        path: name.to_string(),
+    })?;
+    if let Some(message) = st.damage(unknown_channel) {
+        return Err(TelemetryError::Damaged {
+            path: name.to_string(),
+            message,
+        });
     }
+    let session_schema_version = metadata
+        .get("session_schema_version")
+        .and_then(|v| v.parse().ok());
     Ok(SessionSummary {
+        file_bytes: bytes.len() as u64,
+        session_schema_version,
         channels: chans.into_values().collect(),
         messages: total,
         attachments,

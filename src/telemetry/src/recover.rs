@@ -22,6 +22,9 @@ pub struct RecoverReport {
     pub metadata_recovered: u64,
     /// The input had its data-end record: the writer finished (damage may still be inside).
     pub complete: bool,
+    /// The input's data section CRC did not match: records may be missing even if no chunk
+    /// was found damaged (a corrupted opcode or length hides a record from the scan).
+    pub data_crc_mismatch: bool,
     /// Where the damage was, for the operator.
     pub notes: Vec<String>,
 }
@@ -29,7 +32,10 @@ pub struct RecoverReport {
 impl RecoverReport {
     /// Whether anything is known or suspected to be missing from the output.
     pub fn lossy(&self) -> bool {
-        !self.complete || self.messages_lost_estimate > 0 || self.chunks_damaged > 0
+        !self.complete
+            || self.messages_lost_estimate > 0
+            || self.chunks_damaged > 0
+            || self.data_crc_mismatch
     }
 }
 
@@ -128,6 +134,7 @@ pub fn recover_bytes<W: Write + Seek>(
         attachments_recovered: rw.attachments,
         metadata_recovered: rw.metadata,
         complete: st.complete,
+        data_crc_mismatch: st.data_crc_mismatch,
         notes,
     };
     Ok((report, sink))

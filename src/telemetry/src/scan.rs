@@ -64,6 +64,9 @@ pub(crate) struct ScanStats {
     /// What went wrong where, for the user.
     pub notes: Vec<String>,
     pub attachments: u64,
+    /// The data-end record's CRC of everything before it does not match: something in the
+    /// data section changed, even if every chunk that was read checked out.
+    pub data_crc_mismatch: bool,
     /// Unchunked message records cut off at the end.
     pub torn_messages: u64,
     /// A record at the end was cut off (whatever it held).
@@ -97,6 +100,23 @@ impl ScanStats {
             || self.records_damaged > 0
             || self.unreadable_tail_bytes > 0
             || self.torn_tail
+            || self.data_crc_mismatch
+    }
+
+    /// For strict readers: what is wrong with the file (None when nothing is), counting
+    /// `unknown_channel` messages whose channel the reader never saw.
+    pub fn damage(&self, unknown_channel: u64) -> Option<String> {
+        if !self.damaged() && unknown_channel == 0 {
+            return None;
+        }
+        let mut why = self.notes.clone();
+        if self.chunks_damaged > 0 {
+            why.push(format!("{} damaged chunk(s)", self.chunks_damaged));
+        }
+        if unknown_channel > 0 {
+            why.push(format!("{unknown_channel} message(s) on unknown channels"));
+        }
+        Some(why.join("; "))
     }
 }
 
@@ -121,8 +141,9 @@ pub(crate) fn scan(
         progress(pos as u64, total);
         let rest = &bytes[pos..];
         if rest.is_empty() {
-            st.notes
-                .push("file ends without a summary (writer did not finish)".into());
+            st.notes.push(format!(
+                "file ends at byte {pos} without a data-end record (writer did not finish)"
+            ));
             break;
         }
         if rest.len() < RECORD_PREFIX {
@@ -160,19 +181,36 @@ pub(crate) fn scan(
         }
         // `len <= avail` which is a usize, so this cannot truncate.
         let body = &rest[RECORD_PREFIX..RECORD_PREFIX + len as usize];
+        let start = pos;
         pos += RECORD_PREFIX + len as usize;
         match opcode {
-            op::DATA_END | op::FOOTER => {
+            op::DATA_END => {
+                st.complete = true;
+                check_data_crc(&bytes[..start], body, start, &mut st);
+                break;
+            }
+            // A footer is real only where it closes the file: elsewhere it is a record whose
+            // opcode was corrupted, and stopping there would silently drop the rest.
+            op::FOOTER if &bytes[pos..] == MAGIC => {
                 st.complete = true;
                 break;
             }
-            op::CHUNK => scan_chunk(body, &mut st, visit),
+            op::FOOTER => {
+                st.records_damaged += 1;
+                st.notes.push(format!(
+                    "record at byte {start} has the footer opcode but is not followed by the \
+                     closing magic"
+                ));
+            }
+            op::CHUNK => scan_chunk(body, start, &mut st, visit),
             _ => {
                 if opcode == op::ATTACHMENT && !attachment_frame_ok(body) {
                     // mcap's parser slices without checking here; skip rather than panic.
                     st.records_damaged += 1;
-                    st.notes
-                        .push(format!("malformed attachment before byte {pos}"));
+                    st.notes.push(format!(
+                        "attachment at byte {start}: its name, media type, data length and CRC \
+                         do not fit in its {len} bytes"
+                    ));
                     continue;
                 }
                 match mcap::parse_record(opcode, body) {
@@ -181,8 +219,10 @@ pub(crate) fn scan(
                         // Framing is intact (the length fit), so later records may still be
                         // good: note it and go on.
                         st.records_damaged += 1;
-                        st.notes
-                            .push(format!("unreadable record before byte {pos}: {e}"));
+                        st.notes.push(format!(
+                            "record at byte {start} (opcode 0x{opcode:02x}, {len} bytes) is \
+                             unreadable: {e}"
+                        ));
                     }
                 }
             }
@@ -192,32 +232,43 @@ pub(crate) fn scan(
     Ok(st)
 }
 
-fn scan_chunk(body: &[u8], st: &mut ScanStats, visit: &mut dyn FnMut(Item<'_>)) {
+fn scan_chunk(body: &[u8], start: usize, st: &mut ScanStats, visit: &mut dyn FnMut(Item<'_>)) {
     let (header, data) = match mcap::parse_record(op::CHUNK, body) {
         Ok(Record::Chunk { header, data }) => (header, data),
-        _ => {
+        other => {
             st.chunks_damaged += 1;
             st.unreadable_tail_bytes += body.len() as u64;
-            st.notes.push("unreadable chunk header".into());
+            let why = match other {
+                Err(e) => e.to_string(),
+                Ok(_) => "not a chunk".into(),
+            };
+            st.notes
+                .push(format!("chunk at byte {start}: unreadable header ({why})"));
             return;
         }
     };
-    let Some(content) = decompress(&header, &data) else {
-        st.chunks_damaged += 1;
-        st.damaged_uncompressed_bytes += header.uncompressed_size.min(MAX_UNCOMPRESSED_CHUNK);
-        st.notes.push(format!(
-            "chunk of messages {:.3}-{:.3} s is damaged",
-            header.message_start_time as f64 * 1e-9,
-            header.message_end_time as f64 * 1e-9
-        ));
-        return;
+    let content = match decompress(&header, &data) {
+        Ok(c) => c,
+        Err(why) => {
+            st.chunks_damaged += 1;
+            st.damaged_uncompressed_bytes += header.uncompressed_size.min(MAX_UNCOMPRESSED_CHUNK);
+            st.notes.push(format!(
+                "chunk at byte {start} (messages {:.3}-{:.3} s) is damaged: {why}",
+                header.message_start_time as f64 * 1e-9,
+                header.message_end_time as f64 * 1e-9
+            ));
+            return;
+        }
     };
     // Parse everything before emitting anything: a chunk is recovered whole or not at all.
-    let Some(records) = parse_all(&content) else {
-        st.chunks_damaged += 1;
-        st.damaged_uncompressed_bytes += header.uncompressed_size;
-        st.notes.push("chunk with malformed records inside".into());
-        return;
+    let records = match parse_all(&content) {
+        Ok(r) => r,
+        Err(why) => {
+            st.chunks_damaged += 1;
+            st.damaged_uncompressed_bytes += header.uncompressed_size;
+            st.notes.push(format!("chunk at byte {start}: {why}"));
+            return;
+        }
     };
     st.chunks_ok += 1;
     st.ok_uncompressed_bytes += header.uncompressed_size;
@@ -229,60 +280,119 @@ fn scan_chunk(body: &[u8], st: &mut ScanStats, visit: &mut dyn FnMut(Item<'_>)) 
     st.ok_chunk_messages += st.messages - before;
 }
 
-/// Decompresses a chunk and checks its size and CRC. Done here rather than by mcap's
-/// ChunkReader because that parses (and sizes buffers from) records inside the chunk before
-/// the CRC is known, so one corrupted byte can make it allocate exabytes.
-fn decompress(header: &records::ChunkHeader, data: &[u8]) -> Option<Vec<u8>> {
+/// Decompresses a chunk and checks its size and CRC, or says what was expected and what was
+/// found. Done here rather than by mcap's ChunkReader because that parses (and sizes buffers
+/// from) records inside the chunk before the CRC is known, so one corrupted byte can make it
+/// allocate exabytes.
+fn decompress(header: &records::ChunkHeader, data: &[u8]) -> Result<Vec<u8>, String> {
     use std::io::Read;
     let size = header.uncompressed_size;
     if size > MAX_UNCOMPRESSED_CHUNK {
-        return None;
+        return Err(format!(
+            "claims {size} uncompressed bytes, at most {MAX_UNCOMPRESSED_CHUNK} expected"
+        ));
     }
     let mut out = Vec::new();
     // `take` bounds memory by what the stream really produces, not by what the header claims.
-    match header.compression.as_str() {
-        "" => out.extend_from_slice(data),
-        "zstd" => {
-            zstd::stream::read::Decoder::new(data)
-                .ok()?
-                .take(size + 1)
-                .read_to_end(&mut out)
-                .ok()?;
+    let res = match header.compression.as_str() {
+        "" => {
+            out.extend_from_slice(data);
+            Ok(0)
         }
-        "lz4" => {
-            lz4::Decoder::new(data)
-                .ok()?
-                .take(size + 1)
-                .read_to_end(&mut out)
-                .ok()?;
+        "zstd" => zstd::stream::read::Decoder::new(data)
+            .and_then(|d| d.take(size + 1).read_to_end(&mut out)),
+        "lz4" => lz4::Decoder::new(data).and_then(|d| d.take(size + 1).read_to_end(&mut out)),
+        other => {
+            return Err(format!(
+                "compression {other:?}, expected \"zstd\", \"lz4\" or none"
+            ));
         }
-        _ => return None,
-    }
+    };
+    res.map_err(|e| format!("{} stream does not decode: {e}", header.compression))?;
     if out.len() as u64 != size {
-        return None;
+        return Err(format!(
+            "{size} uncompressed bytes expected, {}{} decoded",
+            out.len().min(size as usize),
+            if out.len() as u64 > size { "+" } else { "" }
+        ));
     }
     // A zero CRC means the writer did not compute one.
-    if header.uncompressed_crc != 0 && crc32fast::hash(&out) != header.uncompressed_crc {
-        return None;
+    let crc = crc32fast::hash(&out);
+    if header.uncompressed_crc != 0 && crc != header.uncompressed_crc {
+        return Err(format!(
+            "CRC 0x{:08x} expected, 0x{crc:08x} computed",
+            header.uncompressed_crc
+        ));
     }
-    Some(out)
+    Ok(out)
 }
 
-/// Frames and parses the records of a decompressed chunk; None if any is malformed.
-fn parse_all(mut buf: &[u8]) -> Option<Vec<Record<'_>>> {
+/// Frames and parses the records of a decompressed chunk, or names the first malformed one by
+/// its offset inside the uncompressed chunk.
+fn parse_all(content: &[u8]) -> Result<Vec<Record<'_>>, String> {
     let mut out = Vec::new();
-    while !buf.is_empty() {
-        let opcode = *buf.first()?;
-        let len = usize::try_from(read_u64(buf, 1)?).ok()?;
-        let end = RECORD_PREFIX.checked_add(len)?;
-        let body = buf.get(RECORD_PREFIX..end)?;
+    let mut at = 0usize;
+    while at < content.len() {
+        let buf = &content[at..];
+        let (opcode, len) = match (buf.first(), read_u64(buf, 1)) {
+            (Some(&o), Some(l)) => (o, l),
+            _ => {
+                return Err(format!(
+                    "torn record header at uncompressed offset {at}: {} bytes left, {RECORD_PREFIX} expected",
+                    buf.len()
+                ));
+            }
+        };
+        let body = usize::try_from(len)
+            .ok()
+            .and_then(|l| RECORD_PREFIX.checked_add(l))
+            .and_then(|end| buf.get(RECORD_PREFIX..end));
+        let Some(body) = body else {
+            return Err(format!(
+                "record at uncompressed offset {at} (opcode 0x{opcode:02x}) claims {len} bytes, {} left",
+                buf.len() - RECORD_PREFIX
+            ));
+        };
         if opcode == op::ATTACHMENT && !attachment_frame_ok(body) {
-            return None;
+            return Err(format!(
+                "attachment at uncompressed offset {at} does not fit in its {len} bytes"
+            ));
         }
-        out.push(mcap::parse_record(opcode, body).ok()?);
-        buf = &buf[end..];
+        let r = mcap::parse_record(opcode, body).map_err(|e| {
+            format!("record at uncompressed offset {at} (opcode 0x{opcode:02x}) is unreadable: {e}")
+        })?;
+        out.push(r);
+        at += RECORD_PREFIX + body.len();
     }
-    Some(out)
+    Ok(out)
+}
+
+/// Checks the data-end record's CRC-32 of `data` (the file up to that record). A zero CRC
+/// means the writer did not compute one. This catches what chunk CRCs cannot: a corrupted
+/// opcode or length that made the scan skip or misframe a whole record.
+fn check_data_crc(data: &[u8], body: &[u8], start: usize, st: &mut ScanStats) {
+    let recorded = match mcap::parse_record(op::DATA_END, body) {
+        Ok(Record::DataEnd(d)) => d.data_section_crc,
+        _ => {
+            st.data_crc_mismatch = true;
+            st.notes.push(format!(
+                "data-end record at byte {start}: {} bytes, 4 (a CRC-32) expected",
+                body.len()
+            ));
+            return;
+        }
+    };
+    if recorded == 0 {
+        return;
+    }
+    let computed = crc32fast::hash(data);
+    if computed != recorded {
+        st.data_crc_mismatch = true;
+        st.notes.push(format!(
+            "data section CRC 0x{recorded:08x} expected (data-end record at byte {start}), \
+             0x{computed:08x} computed: bytes before it were altered"
+        ));
+    }
 }
 
 fn emit(r: Record<'_>, st: &mut ScanStats, visit: &mut dyn FnMut(Item<'_>)) {
