@@ -93,3 +93,170 @@ fn replay_of_a_missing_or_garbage_file_is_bad_input() {
         assert!(!err.contains("panicked"));
     }
 }
+
+/// Copies a session, editing its metadata and messages on the way: how a file from another
+/// build looks to this one.
+fn rewrite(
+    src: &std::path::Path,
+    dst: &std::path::Path,
+    meta: impl FnOnce(&mut std::collections::BTreeMap<String, String>),
+    mut edit: impl FnMut(&str, &mut serde_json::Value) -> bool,
+) {
+    use gustrig_telemetry::{SessionInfo, SessionWriter, Topic, read_messages};
+    let s = read_messages(src).expect("read session");
+    let mut info = SessionInfo {
+        entries: s.metadata.clone(),
+    };
+    meta(&mut info.entries);
+    let mut w = SessionWriter::create(dst, &info).expect("create");
+    for (name, data) in &s.attachments {
+        w.attach(name, "application/octet-stream", data)
+            .expect("attach");
+    }
+    let mut all: Vec<(u64, Topic, Vec<u8>)> = Vec::new();
+    for topic in Topic::ALL {
+        for (t, d) in s.topic(topic.name()) {
+            let mut v: serde_json::Value = serde_json::from_slice(d).expect("JSON message");
+            let data = if edit(topic.name(), &mut v) {
+                serde_json::to_vec(&v).expect("serialise")
+            } else {
+                d.clone()
+            };
+            all.push((*t, topic, data));
+        }
+    }
+    all.sort_by_key(|(t, _, _)| *t);
+    for (t, topic, d) in &all {
+        w.write(*topic, *t, d).expect("write");
+    }
+    w.finish().expect("finish");
+}
+
+/// Adds `by` to field `key` (index `i` if it is an array) of the message at tick 300.
+fn nudge(v: &mut serde_json::Value, key: &str, i: Option<usize>, by: f64) -> bool {
+    if v["tick"].as_u64() != Some(300) {
+        return false;
+    }
+    let x = match i {
+        Some(i) => &mut v[key][i],
+        None => &mut v[key],
+    };
+    let old = x.as_f64().expect("a number");
+    *x = serde_json::json!(old + by);
+    true
+}
+
+/// --verify on a file from other model numerics (or from before they were recorded): the
+/// TickRecords must still match bit for bit, the predictions are compared by size of
+/// difference and the reason is given; under the same numerics any prediction bit counts.
+#[test]
+fn verify_compares_predictions_bitwise_only_under_the_same_model_numerics() {
+    let dir = common::scratch("replay-numerics");
+    let plan = dir.join("plan.toml");
+    std::fs::write(&plan, PLAN).expect("plan");
+    let session = dir.join("s.mcap");
+    let s = session.to_str().expect("utf8");
+    let o = gustrig(&["run", "--plan", plan.to_str().expect("utf8"), "--out", s]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let key = gustrig_session::MODEL_NUMERICS_KEY;
+    let running = gustrig_model::numerics_identity();
+    let m = gustrig_telemetry::read_summary(&session).expect("summary");
+    assert_eq!(
+        m.metadata.get(key),
+        Some(&running),
+        "runs record their numerics"
+    );
+
+    let tip = 2;
+    let other = dir.join("other-numerics.mcap");
+    rewrite(
+        &session,
+        &other,
+        |m| {
+            m.insert(key.into(), "gustrig-model numerics 0 (test)".into());
+        },
+        |topic, v| topic == "/predictor/prediction" && nudge(v, "predicted", Some(tip), 1e-9),
+    );
+    let o = gustrig(&["replay", other.to_str().expect("utf8"), "--verify"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        out.contains("TickRecords identical to the log, bit for bit"),
+        "{out}"
+    );
+    assert!(
+        out.contains("not compared bit for bit") && out.contains("numerics 0 (test)"),
+        "{out}"
+    );
+    let line = |name: &str| {
+        out.lines()
+            .find(|l| l.trim_start().starts_with(name))
+            .unwrap_or_else(|| panic!("no line for {name}: {out}"))
+            .to_string()
+    };
+    let largest = |name: &str| -> f64 {
+        line(name)
+            .split_whitespace()
+            .nth(1)
+            .and_then(|x| x.parse().ok())
+            .unwrap_or_else(|| panic!("no number in {}", line(name)))
+    };
+    let d = largest("tip_flap_accel_mps2");
+    assert!((d - 1e-9).abs() < 1e-12, "tip difference {d}: {out}");
+    // The other channels were left alone: the same numerics really reproduce them exactly.
+    for name in [
+        "root_displacement_m",
+        "midspan_flap_accel_mps2",
+        "tip_lag_accel_mps2",
+    ] {
+        assert_eq!(largest(name), 0.0, "{out}");
+    }
+
+    let unrecorded = dir.join("unrecorded.mcap");
+    rewrite(
+        &session,
+        &unrecorded,
+        |m| {
+            m.remove(key);
+        },
+        |_, _| false,
+    );
+    let o = gustrig(&["replay", unrecorded.to_str().expect("utf8"), "--verify"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("records no model numerics identity"), "{out}");
+
+    // Same numerics: one changed prediction bit fails.
+    let same = dir.join("same-numerics.mcap");
+    rewrite(
+        &session,
+        &same,
+        |_| {},
+        |topic, v| topic == "/predictor/prediction" && nudge(v, "predicted", Some(tip), 1e-9),
+    );
+    let o = gustrig(&["replay", same.to_str().expect("utf8"), "--verify"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("differs at tick 300") && err.contains("prediction"),
+        "{err}"
+    );
+
+    // Other numerics: a changed TickRecord still fails.
+    let tick = dir.join("tick-changed.mcap");
+    rewrite(
+        &session,
+        &tick,
+        |m| {
+            m.insert(key.into(), "gustrig-model numerics 0 (test)".into());
+        },
+        |topic, v| topic == "/controller/tick" && nudge(v, "airspeed_mps", None, 1e-9),
+    );
+    let o = gustrig(&["replay", tick.to_str().expect("utf8"), "--verify"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("differs at tick 300") && err.contains("TickRecord airspeed_mps"),
+        "{err}"
+    );
+}

@@ -8,6 +8,10 @@ pub mod results;
 pub mod virtual_runner;
 
 pub use error::SessionError;
+
+/// Session metadata key of the model's numerics identity (`gustrig_model::numerics_identity`)
+/// that wrote the predictions: replay compares predictions bit for bit only under the same.
+pub const MODEL_NUMERICS_KEY: &str = "model_numerics";
 pub use realtime_runner::{Lateness, RealtimeSpec, run_realtime};
 pub use results::{PointResult, Results};
 pub use virtual_runner::{Outcome, RunSpec, TickObserver, predictor_for, run_virtual};

@@ -129,6 +129,10 @@ pub fn run_realtime(
     let mut info = SessionInfo::default();
     for (k, v) in [
         ("gustrig_version", env!("CARGO_PKG_VERSION").to_string()),
+        (
+            crate::MODEL_NUMERICS_KEY,
+            gustrig_model::numerics_identity(),
+        ),
         ("backend", spec.backend_name.clone()),
         ("clock", "real".to_string()),
         ("plan", plan.header.name.clone()),

@@ -168,6 +168,10 @@ pub fn run_virtual(
                 .unwrap_or("unknown")
                 .to_string(),
         ),
+        (
+            crate::MODEL_NUMERICS_KEY,
+            gustrig_model::numerics_identity(),
+        ),
         ("backend", "sim".to_string()),
         ("clock", "virtual".to_string()),
         ("seed", seed.to_string()),

@@ -1,7 +1,10 @@
 //! `gustrig replay`: feeds a session's logged CAN frames, bus events and operator commands
 //! through the same control step and predictor on a virtual clock. `--verify` demands the
-//! recomputed TickRecords and predictions equal the logged ones bit for bit; `--rig` swaps the
-//! model parameters and reports old prediction, new prediction and measurement per point.
+//! recomputed TickRecords equal the logged ones bit for bit, and the predictions too when the
+//! session's model numerics are this build's (`verify.rs`); `--rig` swaps the model
+//! parameters and reports old prediction, new prediction and measurement per point.
+
+mod verify;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -18,6 +21,7 @@ use gustrig_telemetry::{SessionInfo, SessionWriter, Topic, read_messages};
 use serde_json::Value;
 
 use crate::exit::{CmdResult, Failure, bad_input, runtime};
+use verify::{PredictionCheck, PredictionDiff, first_difference, prediction_check};
 
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
@@ -26,7 +30,9 @@ pub struct ReplayArgs {
     /// Re-run the predictor with this rig description instead of the logged one.
     #[arg(long, value_name = "FILE")]
     pub rig: Option<PathBuf>,
-    /// Require bit-exact agreement with the log (exit 1 naming the first differing tick).
+    /// Require bit-exact TickRecords (exit 1 naming the first differing tick), and bit-exact
+    /// predictions when the session records this build's model numerics; otherwise report
+    /// the largest prediction difference per channel and why bits were not compared.
     #[arg(long)]
     pub verify: bool,
     /// Write the replayed session (with the new predictions) here.
@@ -71,23 +77,6 @@ fn operator(name: &str) -> OperatorCommand {
         "Resume" => OperatorCommand::Resume,
         "Abort" => OperatorCommand::Abort,
         _ => OperatorCommand::None,
-    }
-}
-
-/// First key whose value differs between two JSON objects (for the --verify message).
-fn first_difference(a: &Value, b: &Value) -> String {
-    match (a.as_object(), b.as_object()) {
-        (Some(x), Some(y)) => x
-            .iter()
-            .find(|(k, v)| y.get(*k) != Some(*v))
-            .map(|(k, v)| {
-                format!(
-                    "{k}: logged {v}, replayed {}",
-                    y.get(k).unwrap_or(&Value::Null)
-                )
-            })
-            .unwrap_or_else(|| "(same fields, different bytes)".into()),
-        _ => "(not JSON objects)".into(),
     }
 }
 
@@ -177,6 +166,11 @@ pub fn run(a: ReplayArgs) -> CmdResult {
             let mut info = SessionInfo::default();
             info.entries.extend(s.metadata.clone());
             info.entries.insert("replayed_from".into(), name.clone());
+            // The predictions in the new file are this build's.
+            info.entries.insert(
+                gustrig_session::MODEL_NUMERICS_KEY.into(),
+                gustrig_model::numerics_identity(),
+            );
             let mut w = SessionWriter::create(p, &info).map_err(runtime)?;
             // The original attachments stay as they were (so the new file still verifies
             // against the recorded rig); the override rides along beside them.
@@ -198,6 +192,8 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         }
         None => None,
     };
+    let check = prediction_check(&s.metadata);
+    let mut diff = PredictionDiff::default();
     let empty = Vec::new();
     let mut rms: BTreeMap<u32, [[f64; 3]; 5]> = BTreeMap::new();
     let mut n_rec: BTreeMap<u32, u64> = BTreeMap::new();
@@ -226,7 +222,9 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         let pred_json = serde_json::to_vec(&pred).map_err(runtime)?;
         if a.verify {
             let logged_p = logged_pred.get(&k).copied();
-            if logged_p.is_some_and(|p| *p != pred_json) {
+            if let (PredictionCheck::Closeness(_), Some(p)) = (&check, logged_p) {
+                diff.add(p, &pred);
+            } else if logged_p.is_some_and(|p| *p != pred_json) {
                 let x = logged_p
                     .and_then(|p| serde_json::from_slice(p).ok())
                     .unwrap_or(Value::Null);
@@ -265,10 +263,23 @@ pub fn run(a: ReplayArgs) -> CmdResult {
             .map_err(runtime)?;
     }
     if a.verify {
-        println!(
-            "replay verified: {} ticks and predictions identical to the log, bit for bit",
-            ticks.len()
-        );
+        match &check {
+            PredictionCheck::Bitwise => println!(
+                "replay verified: {} ticks and predictions identical to the log, bit for bit",
+                ticks.len()
+            ),
+            PredictionCheck::Closeness(why) => {
+                println!(
+                    "replay verified: {} TickRecords identical to the log, bit for bit",
+                    ticks.len()
+                );
+                println!(
+                    "predictions not compared bit for bit: {why}; another model numerics may \
+                     legitimately differ in the last bits"
+                );
+                println!("{}", diff.report(&gustrig_rig::control::record::CHANNELS));
+            }
+        }
         return Ok(());
     }
     println!(

@@ -1,0 +1,117 @@
+//! What `replay --verify` demands of a session, which may come from an older build.
+//!
+//! TickRecords: the control step is deterministic integer-and-IEEE code with no model inside,
+//! so they must equal the log bit for bit whatever build wrote it. Predictions: bit for bit
+//! only when the session records the running build's model numerics identity; under other
+//! numerics (a reformulated right-hand side, another target) the last bits may legitimately
+//! differ, so the largest difference per channel is reported instead, with the reason.
+
+use std::collections::BTreeMap;
+
+use gustrig_rig::predictor::{PREDICTED_CHANNELS, Prediction};
+use gustrig_session::MODEL_NUMERICS_KEY;
+use serde_json::Value;
+
+/// How logged predictions are checked.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PredictionCheck {
+    Bitwise,
+    /// Why not bit for bit.
+    Closeness(String),
+}
+
+pub fn prediction_check(metadata: &BTreeMap<String, String>) -> PredictionCheck {
+    let running = gustrig_model::numerics_identity();
+    match metadata.get(MODEL_NUMERICS_KEY) {
+        Some(logged) if *logged == running => PredictionCheck::Bitwise,
+        Some(logged) => PredictionCheck::Closeness(format!(
+            "the session was written by {logged:?}, this build is {running:?}"
+        )),
+        None => PredictionCheck::Closeness(format!(
+            "the session records no model numerics identity (written before it was \
+             recorded), this build is {running:?}"
+        )),
+    }
+}
+
+/// Largest |logged - replayed| prediction per channel, beside the largest |logged| value
+/// for scale.
+#[derive(Debug, Clone, Default)]
+pub struct PredictionDiff {
+    max_diff: [f64; PREDICTED_CHANNELS],
+    max_logged: [f64; PREDICTED_CHANNELS],
+    compared: u64,
+    /// Logged predictions without a full numeric `predicted` array.
+    unreadable: u64,
+}
+
+impl PredictionDiff {
+    pub fn add(&mut self, logged: &[u8], replayed: &Prediction) {
+        let values: Option<Vec<f64>> = serde_json::from_slice::<Value>(logged).ok().and_then(|v| {
+            v.get("predicted")?
+                .as_array()?
+                .iter()
+                .map(Value::as_f64)
+                .collect()
+        });
+        let Some(values) = values.filter(|v| v.len() == PREDICTED_CHANNELS) else {
+            self.unreadable += 1;
+            return;
+        };
+        self.compared += 1;
+        for (c, (&old, &new)) in values.iter().zip(&replayed.predicted).enumerate() {
+            // Identical bits count as no difference even for infinities.
+            let d = if old.to_bits() == new.to_bits() {
+                0.0
+            } else {
+                (old - new).abs()
+            };
+            if d.is_nan() {
+                self.max_diff[c] = f64::INFINITY;
+            } else if d > self.max_diff[c] {
+                self.max_diff[c] = d;
+            }
+            self.max_logged[c] = self.max_logged[c].max(old.abs());
+        }
+    }
+
+    /// Lines for the operator, channel names with their units.
+    pub fn report(&self, names: &[&str]) -> String {
+        let mut s = format!(
+            "largest |logged - replayed| prediction over {} ticks (largest |logged| for scale):",
+            self.compared
+        );
+        for c in 0..PREDICTED_CHANNELS {
+            s.push_str(&format!(
+                "\n  {:<26} {:>11.4e} (of {:.4e})",
+                names.get(c).copied().unwrap_or("?"),
+                self.max_diff[c],
+                self.max_logged[c]
+            ));
+        }
+        if self.unreadable > 0 {
+            s.push_str(&format!(
+                "\n  {} logged prediction(s) had no numeric `predicted` array and were skipped",
+                self.unreadable
+            ));
+        }
+        s
+    }
+}
+
+/// First key whose value differs between two JSON objects (for the --verify message).
+pub fn first_difference(a: &Value, b: &Value) -> String {
+    match (a.as_object(), b.as_object()) {
+        (Some(x), Some(y)) => x
+            .iter()
+            .find(|(k, v)| y.get(*k) != Some(*v))
+            .map(|(k, v)| {
+                format!(
+                    "{k}: logged {v}, replayed {}",
+                    y.get(k).unwrap_or(&Value::Null)
+                )
+            })
+            .unwrap_or_else(|| "(same fields, different bytes)".into()),
+        _ => "(not JSON objects)".into(),
+    }
+}
