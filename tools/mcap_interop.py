@@ -1,0 +1,183 @@
+#!/usr/bin/env python3
+"""Cross-check a gustrig session MCAP with the Python `mcap` package, an independent reader.
+
+Reads SESSION with the `mcap` package twice (through the summary and chunk indexes, and
+linearly from the first byte, CRCs validated both ways), and compares what it finds with
+`gustrig mcap info --json`: the channel list (topic, message encoding, schema name and
+encoding), message counts and time ranges per topic, attachments and metadata. Also checks
+that every schema is non-empty and every jsonschema-encoded schema parses as a JSON object.
+Exits 1 naming every mismatch, 2 on usage errors.
+
+Usage: python3 tools/mcap_interop.py SESSION.mcap [--gustrig BIN] [--info-of OTHER.mcap]
+
+--info-of compares SESSION against gustrig's report of another file; it exists to show
+that the check fails on a mismatch.
+"""
+
+import argparse
+import json
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+try:
+    from mcap.reader import NonSeekingReader, make_reader
+except ImportError:
+    sys.exit("mcap_interop: the Python `mcap` package is missing: python3 -m pip install mcap")
+
+
+def python_view(path):
+    """What the mcap package reads: channels by topic, counts, attachments, metadata."""
+    problems = []
+    with open(path, "rb") as f:
+        reader = make_reader(f, validate_crcs=True)
+        summary = reader.get_summary()
+        if summary is None:
+            return None, ["no summary section: not a finished session"]
+        counts = Counter()
+        times = {}
+        for _schema, channel, message in reader.iter_messages(log_time_order=False):
+            counts[channel.topic] += 1
+            lo, hi = times.get(channel.topic, (message.log_time, message.log_time))
+            times[channel.topic] = (min(lo, message.log_time), max(hi, message.log_time))
+        attachments = [a.name for a in reader.iter_attachments()]
+        metadata = {}
+        for m in reader.iter_metadata():
+            metadata.update(m.metadata)
+    with open(path, "rb") as f:
+        linear = Counter(
+            channel.topic
+            for _s, channel, _m in NonSeekingReader(f, validate_crcs=True).iter_messages()
+        )
+    if linear != counts:
+        problems.append(f"indexed read counts {dict(counts)}, linear read {dict(linear)}")
+    stats = summary.statistics
+    if stats is not None:
+        by_id = {summary.channels[i].topic: n for i, n in stats.channel_message_counts.items()}
+        if stats.message_count != sum(counts.values()):
+            problems.append(
+                f"statistics say {stats.message_count} messages, "
+                f"{sum(counts.values())} were read"
+            )
+        for topic, n in by_id.items():
+            if counts[topic] != n:
+                problems.append(f"{topic}: statistics say {n} messages, {counts[topic]} read")
+
+    channels = {}
+    for ch in summary.channels.values():
+        schema = summary.schemas.get(ch.schema_id)
+        if ch.topic in channels:
+            problems.append(f"{ch.topic}: more than one channel")
+        if schema is None:
+            problems.append(f"{ch.topic}: no schema (schema id {ch.schema_id})")
+            name, encoding, size = "", "", 0
+        else:
+            name, encoding, size = schema.name, schema.encoding, len(schema.data)
+            if size == 0:
+                problems.append(f"{ch.topic}: schema {name!r} is empty")
+            if encoding == "jsonschema":
+                try:
+                    parsed = json.loads(schema.data)
+                except (ValueError, UnicodeDecodeError) as e:
+                    problems.append(f"{ch.topic}: schema {name!r} is not JSON: {e}")
+                else:
+                    if not isinstance(parsed, dict):
+                        problems.append(f"{ch.topic}: schema {name!r} is not a JSON object")
+        first, last = times.get(ch.topic, (None, None))
+        channels[ch.topic] = {
+            "message_encoding": ch.message_encoding,
+            "schema": name,
+            "schema_encoding": encoding,
+            "schema_bytes": size,
+            "messages": counts[ch.topic],
+            "first_log_time_ns": first,
+            "last_log_time_ns": last,
+        }
+    view = {
+        "channels": channels,
+        "messages": sum(counts.values()),
+        "attachments": attachments,
+        "metadata": metadata,
+    }
+    return view, problems
+
+
+def gustrig_view(binary, path):
+    out = subprocess.run(
+        [str(binary), "mcap", "info", str(path), "--json"],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    if out.returncode != 0:
+        sys.exit(f"mcap_interop: gustrig mcap info failed ({out.returncode}): {out.stderr}")
+    return json.loads(out.stdout)
+
+
+def compare(py, rs):
+    """Every difference between the two views, as sentences."""
+    problems = []
+    rs_channels = {}
+    for c in rs["channels"]:
+        if c["topic"] in rs_channels:
+            problems.append(f"gustrig lists {c['topic']} twice")
+        rs_channels[c["topic"]] = c
+    for topic in sorted(set(py["channels"]) | set(rs_channels)):
+        p, r = py["channels"].get(topic), rs_channels.get(topic)
+        if p is None or r is None:
+            who = "gustrig" if p is None else "the mcap package"
+            problems.append(f"{topic}: only {who} lists this channel")
+            continue
+        for key, want in p.items():
+            if r.get(key) != want:
+                problems.append(f"{topic}: {key} is {r.get(key)!r} for gustrig, {want!r} for mcap")
+    if rs["messages"] != py["messages"]:
+        problems.append(f"messages: gustrig {rs['messages']}, mcap {py['messages']}")
+    if sorted(rs["attachments"]) != sorted(py["attachments"]):
+        problems.append(f"attachments: gustrig {rs['attachments']}, mcap {py['attachments']}")
+    if rs["metadata"] != py["metadata"]:
+        keys = sorted(set(rs["metadata"]) | set(py["metadata"]))
+        diff = [k for k in keys if rs["metadata"].get(k) != py["metadata"].get(k)]
+        problems.append(f"metadata differs in {diff}")
+    version = py["metadata"].get("session_schema_version")
+    if version is None or str(rs.get("session_schema_version")) != version:
+        problems.append(
+            f"session schema version: gustrig {rs.get('session_schema_version')!r}, "
+            f"metadata {version!r}"
+        )
+    return problems
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("session", type=Path)
+    ap.add_argument("--gustrig", type=Path, default=ROOT / "target" / "release" / "gustrig")
+    ap.add_argument("--info-of", type=Path, help="compare with gustrig's view of this file")
+    a = ap.parse_args()
+    if not a.session.is_file():
+        ap.error(f"{a.session}: no such file")
+    try:
+        py, problems = python_view(a.session)
+    except Exception as e:  # the package's errors have no common base worth naming here
+        py, problems = None, [f"the mcap package cannot read it: {type(e).__name__}: {e}"]
+    if py is not None:
+        problems += compare(py, gustrig_view(a.gustrig, a.info_of or a.session))
+    if problems:
+        print(f"mcap interop: FAIL for {a.session}", file=sys.stderr)
+        for p in problems:
+            print(f"  {p}", file=sys.stderr)
+        return 1
+    print(
+        f"mcap interop: {a.session.name}: {len(py['channels'])} channels, "
+        f"{py['messages']} messages, {len(py['attachments'])} attachments and "
+        f"{len(py['metadata'])} metadata entries agree with gustrig mcap info"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
