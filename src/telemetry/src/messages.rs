@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use crate::scan::{self, Item};
+use crate::scan::{self, Item, UnknownChannels};
 use crate::writer::TelemetryError;
 
 /// One message as handed to a visitor.
@@ -73,20 +73,24 @@ fn visit_bytes(
     let p = name.to_string();
     let mut topics: BTreeMap<u16, String> = BTreeMap::new();
     let mut metadata = BTreeMap::new();
-    let mut unknown_channel = 0u64;
+    let mut unknown = UnknownChannels::default();
     let st = scan::scan(
         bytes,
         &mut |item| match item {
             Item::Channel(c) => {
                 topics.entry(c.id).or_insert(c.topic);
             }
-            Item::Message { header, data } => match topics.get(&header.channel_id) {
+            Item::Message {
+                header,
+                data,
+                record_at,
+            } => match topics.get(&header.channel_id) {
                 Some(topic) => visit(MessageRef {
                     topic,
                     log_time_ns: header.log_time,
                     data: &data,
                 }),
-                None => unknown_channel += 1,
+                None => unknown.note(header.channel_id, record_at),
             },
             Item::Metadata(m) => metadata.extend(m.metadata),
             Item::Attachment { header, data } => attachment(header.name, data.into_owned()),
@@ -95,7 +99,7 @@ fn visit_bytes(
         progress,
     )
     .map_err(|_| TelemetryError::NotMcap { path: p.clone() })?;
-    if let Some(message) = st.damage(unknown_channel) {
+    if let Some(message) = st.damage(&unknown) {
         return Err(TelemetryError::Damaged { path: p, message });
     }
     Ok(metadata)

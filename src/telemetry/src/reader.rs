@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use crate::scan::{self, Item};
+use crate::scan::{self, Item, UnknownChannels};
 use crate::writer::TelemetryError;
 
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -60,7 +60,7 @@ pub fn read_summary_bytes(bytes: &[u8], name: &str) -> Result<SessionSummary, Te
     let mut attachments = Vec::new();
     let mut metadata = BTreeMap::new();
     let mut total = 0u64;
-    let mut unknown_channel = 0u64;
+    let mut unknown = UnknownChannels::default();
     let st = scan::scan(
         bytes,
         &mut |item| match item {
@@ -93,7 +93,9 @@ pub fn read_summary_bytes(bytes: &[u8], name: &str) -> Result<SessionSummary, Te
                     }
                 });
             }
-            Item::Message { header, .. } => match chans.get_mut(&header.channel_id) {
+            Item::Message {
+                header, record_at, ..
+            } => match chans.get_mut(&header.channel_id) {
                 Some(c) => {
                     total += 1;
                     c.messages += 1;
@@ -101,7 +103,7 @@ pub fn read_summary_bytes(bytes: &[u8], name: &str) -> Result<SessionSummary, Te
                     c.first_log_time_ns = Some(c.first_log_time_ns.map_or(t, |f| f.min(t)));
                     c.last_log_time_ns = Some(c.last_log_time_ns.map_or(t, |l| l.max(t)));
                 }
-                None => unknown_channel += 1,
+                None => unknown.note(header.channel_id, record_at),
             },
             Item::Attachment { header, .. } => attachments.push(header.name),
             Item::Metadata(m) => metadata.extend(m.metadata),
@@ -111,7 +113,7 @@ pub fn read_summary_bytes(bytes: &[u8], name: &str) -> Result<SessionSummary, Te
     .map_err(|_| TelemetryError::NotMcap {
         path: name.to_string(),
     })?;
-    if let Some(message) = st.damage(unknown_channel) {
+    if let Some(message) = st.damage(&unknown) {
         return Err(TelemetryError::Damaged {
             path: name.to_string(),
             message,

@@ -200,7 +200,7 @@ impl Rewriter {
                     self.channels.insert(c.id, new);
                 }
             }
-            Item::Message { header, data } => match self.channels.get(&header.channel_id) {
+            Item::Message { header, data, .. } => match self.channels.get(&header.channel_id) {
                 Some(&channel_id) => {
                     w.write_to_known_channel(
                         &mcap::records::MessageHeader {

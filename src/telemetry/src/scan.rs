@@ -33,6 +33,8 @@ pub(crate) enum Item<'a> {
     Message {
         header: MessageHeader,
         data: Cow<'a, [u8]>,
+        /// File offset of the top-level record holding it (its chunk, or itself).
+        record_at: usize,
     },
     Attachment {
         header: AttachmentHeader,
@@ -103,20 +105,39 @@ impl ScanStats {
             || self.data_crc_mismatch
     }
 
-    /// For strict readers: what is wrong with the file (None when nothing is), counting
-    /// `unknown_channel` messages whose channel the reader never saw.
-    pub fn damage(&self, unknown_channel: u64) -> Option<String> {
-        if !self.damaged() && unknown_channel == 0 {
+    /// For strict readers: what is wrong with the file (None when nothing is), including
+    /// messages whose channel the reader never saw.
+    pub fn damage(&self, unknown: &UnknownChannels) -> Option<String> {
+        if !self.damaged() && unknown.count == 0 {
             return None;
         }
         let mut why = self.notes.clone();
         if self.chunks_damaged > 0 {
             why.push(format!("{} damaged chunk(s)", self.chunks_damaged));
         }
-        if unknown_channel > 0 {
-            why.push(format!("{unknown_channel} message(s) on unknown channels"));
+        if let Some((channel, at)) = unknown.first {
+            why.push(format!(
+                "{} message(s) on channels never defined, the first on channel {channel} in \
+                 the record at byte {at}",
+                unknown.count
+            ));
         }
         Some(why.join("; "))
+    }
+}
+
+/// Messages whose channel record a strict reader never saw.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct UnknownChannels {
+    count: u64,
+    /// Channel id and record offset of the first.
+    first: Option<(u16, usize)>,
+}
+
+impl UnknownChannels {
+    pub fn note(&mut self, channel_id: u16, record_at: usize) {
+        self.count += 1;
+        self.first.get_or_insert((channel_id, record_at));
     }
 }
 
@@ -214,7 +235,7 @@ pub(crate) fn scan(
                     continue;
                 }
                 match mcap::parse_record(opcode, body) {
-                    Ok(r) => emit(r, &mut st, visit),
+                    Ok(r) => emit(r, start, &mut st, visit),
                     Err(e) => {
                         // Framing is intact (the length fit), so later records may still be
                         // good: note it and go on.
@@ -275,7 +296,7 @@ fn scan_chunk(body: &[u8], start: usize, st: &mut ScanStats, visit: &mut dyn FnM
     st.ok_compressed_bytes += body.len() as u64;
     let before = st.messages;
     for r in records {
-        emit(r, st, visit);
+        emit(r, start, st, visit);
     }
     st.ok_chunk_messages += st.messages - before;
 }
@@ -395,7 +416,7 @@ fn check_data_crc(data: &[u8], body: &[u8], start: usize, st: &mut ScanStats) {
     }
 }
 
-fn emit(r: Record<'_>, st: &mut ScanStats, visit: &mut dyn FnMut(Item<'_>)) {
+fn emit(r: Record<'_>, record_at: usize, st: &mut ScanStats, visit: &mut dyn FnMut(Item<'_>)) {
     match r {
         Record::Schema { header, data } => visit(Item::Schema {
             id: header.id,
@@ -406,7 +427,11 @@ fn emit(r: Record<'_>, st: &mut ScanStats, visit: &mut dyn FnMut(Item<'_>)) {
         Record::Channel(c) => visit(Item::Channel(c)),
         Record::Message { header, data } => {
             st.messages += 1;
-            visit(Item::Message { header, data });
+            visit(Item::Message {
+                header,
+                data,
+                record_at,
+            });
         }
         Record::Attachment { header, data, .. } => {
             st.attachments += 1;

@@ -327,3 +327,41 @@ fn flipped_bytes_give_a_typed_error_or_a_partial_result() {
     }
     assert_none(&failures, CASES);
 }
+
+/// Appends one record: opcode, little-endian length, body.
+fn record(out: &mut Vec<u8>, opcode: u8, body: &[u8]) {
+    out.push(opcode);
+    out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    out.extend_from_slice(body);
+}
+
+/// Found by the `read_session` fuzz target: a message whose channel was never defined made
+/// the strict readers fail without saying where. Built by hand (the writer cannot make it):
+/// header, one unchunked message on channel 7, data end, footer.
+#[test]
+fn a_message_on_an_undefined_channel_is_damage_at_its_offset() {
+    let magic = b"\x89MCAP0\r\n";
+    let mut b = magic.to_vec();
+    record(&mut b, 0x01, &[0; 8]);
+    let at = b.len();
+    let mut msg = 7u16.to_le_bytes().to_vec();
+    msg.extend_from_slice(&0u32.to_le_bytes());
+    msg.extend_from_slice(&[0; 16]);
+    msg.extend_from_slice(b"{}");
+    record(&mut b, 0x05, &msg);
+    record(&mut b, 0x0F, &[0; 4]);
+    record(&mut b, 0x02, &[0; 20]);
+    b.extend_from_slice(magic);
+    let want = format!("the first on channel 7 in the record at byte {at}");
+    for (reader, r) in [
+        ("read_summary", read_summary_bytes(&b, "in").map(|_| ())),
+        ("read_messages", read_messages_bytes(&b, "in").map(|_| ())),
+    ] {
+        match r {
+            Err(TelemetryError::Damaged { message, .. }) => {
+                assert!(message.contains(&want), "{reader}: {message}")
+            }
+            other => panic!("{reader}: expected Damaged, got {other:?}"),
+        }
+    }
+}
