@@ -46,10 +46,30 @@ fn attachment<'a>(atts: &'a [(String, Vec<u8>)], name: &str) -> Option<&'a [u8]>
         .map(|(_, d)| d.as_slice())
 }
 
-fn parse_frame(v: &Value) -> Option<RawFrame> {
-    let id = u16::try_from(v.get("id")?.as_u64()?).ok()?;
-    let hex = v.get("data")?.as_str()?;
-    if hex.len() % 2 != 0 || hex.len() > 16 {
+/// The fields replay needs of a logged frame; serde skips the rest without building values.
+#[derive(Debug, serde::Deserialize)]
+struct LoggedFrame<'a> {
+    id: u64,
+    #[serde(borrow)]
+    data: std::borrow::Cow<'a, str>,
+}
+
+/// The tick a logged message belongs to.
+#[derive(Debug, serde::Deserialize)]
+struct TickOf {
+    tick: u64,
+}
+
+/// The predicted values of a logged prediction.
+#[derive(Debug, serde::Deserialize)]
+struct LoggedPredicted {
+    predicted: Vec<f64>,
+}
+
+fn parse_frame(v: &LoggedFrame<'_>) -> Option<RawFrame> {
+    let id = u16::try_from(v.id).ok()?;
+    let hex: &str = &v.data;
+    if !hex.len().is_multiple_of(2) || hex.len() > 16 {
         return None;
     }
     let bytes: Option<Vec<u8>> = (0..hex.len())
@@ -117,10 +137,14 @@ pub fn run(a: ReplayArgs) -> CmdResult {
     let ticks = s.topic(Topic::Tick.name());
     let mut rx: BTreeMap<u64, Vec<RawFrame>> = BTreeMap::new();
     for (t, data) in s.topic(Topic::CanRx.name()) {
-        let v: Value =
+        let v: LoggedFrame<'_> =
             serde_json::from_slice(data).map_err(|e| bad_input(anyhow!("{name}: /can/rx: {e}")))?;
-        let f = parse_frame(&v)
-            .ok_or_else(|| bad_input(anyhow!("{name}: /can/rx at {t} ns: bad frame {v}")))?;
+        let f = parse_frame(&v).ok_or_else(|| {
+            bad_input(anyhow!(
+                "{name}: /can/rx at {t} ns: bad frame {}",
+                String::from_utf8_lossy(data)
+            ))
+        })?;
         // A frame delivered at time t was drained by the first tick at or after t.
         rx.entry(t.div_ceil(TICK_NS)).or_default().push(f);
     }
@@ -151,17 +175,15 @@ pub fn run(a: ReplayArgs) -> CmdResult {
     // Predictions by tick: a real-clock run may have dropped some (flagged, not waited for).
     let mut logged_pred: BTreeMap<u64, &Vec<u8>> = BTreeMap::new();
     for (_, d) in s.topic(Topic::Prediction.name()) {
-        if let Some(t) = serde_json::from_slice::<Value>(d)
-            .ok()
-            .and_then(|v| v.get("tick").and_then(Value::as_u64))
-        {
-            logged_pred.insert(t, d);
+        if let Ok(t) = serde_json::from_slice::<TickOf>(d) {
+            logged_pred.insert(t.tick, d);
         }
     }
 
     let mut controller = Controller::new(&plan, limits);
-    let mut predictor = gustrig_session::predictor_for(&cfg, &plan).map_err(bad_input)?;
-    let mut writer = match &a.out {
+    let predictor = gustrig_session::predictor_for(&cfg, &plan).map_err(bad_input)?;
+    let empty = Vec::new();
+    let writer = match &a.out {
         Some(p) => {
             let mut info = SessionInfo::default();
             info.entries.extend(s.metadata.clone());
@@ -193,75 +215,75 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         None => None,
     };
     let check = prediction_check(&s.metadata);
-    let mut diff = PredictionDiff::default();
-    let empty = Vec::new();
-    let mut rms: BTreeMap<u32, [[f64; 3]; 5]> = BTreeMap::new();
-    let mut n_rec: BTreeMap<u32, u64> = BTreeMap::new();
-    for (i, (t, logged)) in ticks.iter().enumerate() {
-        let k = i as u64;
-        let out = controller.step(&TickInputs {
-            frames: rx.get(&k).unwrap_or(&empty),
-            bus_events: bus_events.get(&k).map(Vec::as_slice).unwrap_or(&[]),
-            operator: ops.get(&k).copied().unwrap_or_default(),
-            overrun: overruns.contains(&k),
-            logger_failed: false,
-        });
-        let rec_json = serde_json::to_vec(&out.record).map_err(runtime)?;
-        if a.verify && rec_json != *logged {
-            let (x, y): (Value, Value) = (
-                serde_json::from_slice(logged).unwrap_or(Value::Null),
-                serde_json::from_slice(&rec_json).unwrap_or(Value::Null),
-            );
-            return Err(Failure::Runtime(anyhow!(
-                "replay differs at tick {k} ({} ns): TickRecord {}",
-                t,
-                first_difference(&x, &y)
-            )));
-        }
-        let pred = predictor.on_tick(&out.record).map_err(runtime)?;
-        let pred_json = serde_json::to_vec(&pred).map_err(runtime)?;
-        if a.verify {
-            let logged_p = logged_pred.get(&k).copied();
-            if let (PredictionCheck::Closeness(_), Some(p)) = (&check, logged_p) {
-                diff.add(p, &pred);
-            } else if logged_p.is_some_and(|p| *p != pred_json) {
-                let x = logged_p
-                    .and_then(|p| serde_json::from_slice(p).ok())
-                    .unwrap_or(Value::Null);
-                let y: Value = serde_json::from_slice(&pred_json).unwrap_or(Value::Null);
-                return Err(Failure::Runtime(anyhow!(
-                    "replay differs at tick {k} ({t} ns): prediction {}",
+    // Two threads: this one re-simulates the controller and checks its records; the other
+    // re-runs the predictor (the costlier model) on the records as they come, checks and
+    // writes. On two cores they overlap; the order of everything written is unchanged.
+    // Jobs travel in batches: one channel operation per tick costs more in wake-ups than
+    // the work it hands over.
+    let (job_tx, job_rx) = std::sync::mpsc::sync_channel::<Vec<PredictionJob>>(16);
+    let (controller_result, predictor_result) = std::thread::scope(|scope| {
+        let stage = PredictionStage {
+            verify: a.verify,
+            check: &check,
+            logged_pred: &logged_pred,
+        };
+        let handle = scope.spawn(move || stage.run(job_rx, predictor, writer));
+        let mut result = Ok(());
+        let mut batch = Vec::with_capacity(JOB_BATCH);
+        for (i, (t, logged)) in ticks.iter().enumerate() {
+            let k = i as u64;
+            let out = controller.step(&TickInputs {
+                frames: rx.get(&k).unwrap_or(&empty),
+                bus_events: bus_events.get(&k).map(Vec::as_slice).unwrap_or(&[]),
+                operator: ops.get(&k).copied().unwrap_or_default(),
+                overrun: overruns.contains(&k),
+                logger_failed: false,
+            });
+            let rec_json = match serde_json::to_vec(&out.record) {
+                Ok(j) => j,
+                Err(e) => {
+                    result = Err(runtime(e));
+                    break;
+                }
+            };
+            if a.verify && rec_json != *logged {
+                let (x, y): (Value, Value) = (
+                    serde_json::from_slice(logged).unwrap_or(Value::Null),
+                    serde_json::from_slice(&rec_json).unwrap_or(Value::Null),
+                );
+                result = Err(Failure::Runtime(anyhow!(
+                    "replay differs at tick {k} ({} ns): TickRecord {}",
+                    t,
                     first_difference(&x, &y)
                 )));
+                break;
+            }
+            let job = PredictionJob {
+                k,
+                t: *t,
+                rec: out.record,
+                rec_json,
+            };
+            batch.push(job);
+            if batch.len() == JOB_BATCH {
+                let full = std::mem::replace(&mut batch, Vec::with_capacity(JOB_BATCH));
+                if job_tx.send(full).is_err() {
+                    // The predictor stage stopped on an error; it reports it below.
+                    break;
+                }
             }
         }
-        if out.record.recording {
-            let old: Option<Value> = logged_pred
-                .get(&k)
-                .and_then(|p| serde_json::from_slice(p).ok());
-            let acc = rms.entry(out.record.segment).or_insert([[0.0; 3]; 5]);
-            *n_rec.entry(out.record.segment).or_default() += 1;
-            for c in 0..5 {
-                let old_c = old
-                    .as_ref()
-                    .and_then(|v| v["predicted"][c].as_f64())
-                    .unwrap_or(0.0);
-                acc[c][0] += out.record.values[c].powi(2);
-                acc[c][1] += old_c.powi(2);
-                acc[c][2] += pred.predicted[c].powi(2);
-            }
+        if result.is_ok() {
+            let _ = job_tx.send(batch);
         }
-        if let Some(w) = writer.as_mut() {
-            w.write(Topic::Tick, *t, &rec_json).map_err(runtime)?;
-            w.write(Topic::Prediction, *t, &pred_json)
-                .map_err(runtime)?;
-        }
-    }
-    if let Some(w) = writer {
-        w.finish()
-            .context("finishing the replayed session")
-            .map_err(runtime)?;
-    }
+        drop(job_tx);
+        let stage_result = handle
+            .join()
+            .unwrap_or_else(|_| Err(runtime(anyhow!("the replay predictor thread panicked"))));
+        (result, stage_result)
+    });
+    controller_result?;
+    let PredictionTotals { diff, rms, n_rec } = predictor_result?;
     if a.verify {
         match &check {
             PredictionCheck::Bitwise => println!(
@@ -305,4 +327,93 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         }
     }
     Ok(())
+}
+
+const JOB_BATCH: usize = 256;
+
+/// One replayed tick, handed to the prediction stage.
+struct PredictionJob {
+    k: u64,
+    t: u64,
+    rec: gustrig_rig::control::TickRecord,
+    rec_json: Vec<u8>,
+}
+
+/// What the prediction stage accumulates: the closeness report and, per point, the sums of
+/// squares of measured, logged-predicted and newly predicted values.
+struct PredictionTotals {
+    diff: PredictionDiff,
+    rms: BTreeMap<u32, [[f64; 3]; 5]>,
+    n_rec: BTreeMap<u32, u64>,
+}
+
+struct PredictionStage<'a> {
+    verify: bool,
+    check: &'a PredictionCheck,
+    logged_pred: &'a BTreeMap<u64, &'a Vec<u8>>,
+}
+
+impl PredictionStage<'_> {
+    fn run(
+        self,
+        jobs: std::sync::mpsc::Receiver<Vec<PredictionJob>>,
+        mut predictor: gustrig_rig::predictor::Predictor,
+        mut writer: Option<SessionWriter>,
+    ) -> Result<PredictionTotals, Failure> {
+        let mut totals = PredictionTotals {
+            diff: PredictionDiff::default(),
+            rms: BTreeMap::new(),
+            n_rec: BTreeMap::new(),
+        };
+        for PredictionJob {
+            k,
+            t,
+            rec,
+            rec_json,
+        } in jobs.into_iter().flatten()
+        {
+            let pred = predictor.on_tick(&rec).map_err(runtime)?;
+            let pred_json = serde_json::to_vec(&pred).map_err(runtime)?;
+            let logged_p = self.logged_pred.get(&k).copied();
+            if self.verify {
+                if let (PredictionCheck::Closeness(_), Some(p)) = (self.check, logged_p) {
+                    totals.diff.add(p, &pred);
+                } else if logged_p.is_some_and(|p| *p != pred_json) {
+                    let x = logged_p
+                        .and_then(|p| serde_json::from_slice(p).ok())
+                        .unwrap_or(Value::Null);
+                    let y: Value = serde_json::from_slice(&pred_json).unwrap_or(Value::Null);
+                    return Err(Failure::Runtime(anyhow!(
+                        "replay differs at tick {k} ({t} ns): prediction {}",
+                        first_difference(&x, &y)
+                    )));
+                }
+            }
+            if rec.recording {
+                let old: Option<LoggedPredicted> =
+                    logged_p.and_then(|p| serde_json::from_slice(p).ok());
+                let acc = totals.rms.entry(rec.segment).or_insert([[0.0; 3]; 5]);
+                *totals.n_rec.entry(rec.segment).or_default() += 1;
+                for (c, a3) in acc.iter_mut().enumerate() {
+                    let old_c = old
+                        .as_ref()
+                        .and_then(|v| v.predicted.get(c).copied())
+                        .unwrap_or(0.0);
+                    a3[0] += rec.values[c].powi(2);
+                    a3[1] += old_c.powi(2);
+                    a3[2] += pred.predicted[c].powi(2);
+                }
+            }
+            if let Some(w) = writer.as_mut() {
+                w.write(Topic::Tick, t, &rec_json).map_err(runtime)?;
+                w.write(Topic::Prediction, t, &pred_json).map_err(runtime)?;
+            }
+        }
+        if let Some(w) = writer {
+            w.finish()
+                .context("finishing the replayed session")
+                .map_err(runtime)?;
+        }
+        Ok(totals)
+    }
 }
