@@ -68,8 +68,14 @@ impl fmt::Display for KnobReport {
     }
 }
 
-fn last_os_error() -> String {
-    std::io::Error::last_os_error().to_string()
+#[cfg(target_os = "linux")]
+/// A libc return code as an outcome, with errno's text on failure.
+fn outcome(rc: i32) -> KnobOutcome {
+    if rc == 0 {
+        KnobOutcome::Applied
+    } else {
+        KnobOutcome::Failed(std::io::Error::last_os_error().to_string())
+    }
 }
 
 /// Applies the request to the calling thread (affinity, scheduling) and the process (memory
@@ -102,11 +108,7 @@ pub fn apply(request: &KnobRequest) -> KnobReport {
 fn lock_memory() -> KnobOutcome {
     // SAFETY: mlockall takes flags only and touches no memory of ours.
     let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
-    if rc == 0 {
-        KnobOutcome::Applied
-    } else {
-        KnobOutcome::Failed(last_os_error())
-    }
+    outcome(rc)
 }
 
 #[cfg(target_os = "linux")]
@@ -125,11 +127,7 @@ fn set_affinity(cpus: &[u32]) -> KnobOutcome {
         }
         libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
     };
-    if rc == 0 {
-        KnobOutcome::Applied
-    } else {
-        KnobOutcome::Failed(last_os_error())
-    }
+    outcome(rc)
 }
 
 #[cfg(target_os = "linux")]
@@ -151,11 +149,7 @@ fn set_fifo(priority: u32) -> KnobOutcome {
     let param = libc::sched_param { sched_priority: p };
     // SAFETY: pid 0 is the calling thread; the parameter is a valid, initialised struct.
     let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
-    if rc == 0 {
-        KnobOutcome::Applied
-    } else {
-        KnobOutcome::Failed(last_os_error())
-    }
+    outcome(rc)
 }
 
 #[cfg(not(target_os = "linux"))]
