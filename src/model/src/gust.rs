@@ -73,6 +73,38 @@ impl GustCalibration {
         }
         at(&cs[cs.len() - 1])
     }
+
+    /// Envelope coefficients c0..c4 (rad per s^i) of a linear sweep from `f1_hz` to `f2_hz`
+    /// over `period_s` at this speed: the paper's Eq. (12) quartic, least-squares fitted to the
+    /// first-harmonic calibration along the sweep's instantaneous frequency
+    /// f(t) = f1 + (f2 - f1) t / T, as the paper fitted it to the measured envelope.
+    pub fn sweep_envelope_rad(
+        &self,
+        airspeed_mps: f64,
+        f1_hz: f64,
+        f2_hz: f64,
+        period_s: f64,
+    ) -> [f64; 5] {
+        const SAMPLES: usize = 201;
+        // Fitted in s = t / T: a Vandermonde matrix on [0, T] with T = 4 s would span 4^4.
+        let a = nalgebra::DMatrix::from_fn(SAMPLES, 5, |r, c| {
+            (r as f64 / (SAMPLES - 1) as f64).powi(c as i32)
+        });
+        let b = nalgebra::DVector::from_fn(SAMPLES, |r, _| {
+            let s = r as f64 / (SAMPLES - 1) as f64;
+            self.amplitudes_rad(airspeed_mps, f1_hz + (f2_hz - f1_hz) * s)
+                .0
+        });
+        let d = a
+            .svd(true, true)
+            .solve(&b, 1e-12)
+            .unwrap_or_else(|_| nalgebra::DVector::zeros(5));
+        let mut c = [0.0; 5];
+        for (i, ci) in c.iter_mut().enumerate() {
+            *ci = d[i] / period_s.powi(i as i32);
+        }
+        c
+    }
 }
 
 fn interp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
@@ -457,6 +489,24 @@ mod tests {
         assert!((a - 3.5).abs() < 1e-12 && (r - 10.0).abs() < 1e-9);
         assert!(s.push(0.2, 0.0).is_err());
         assert!(s.push(f64::NAN, 0.0).is_err());
+    }
+
+    #[test]
+    fn sweep_envelope_follows_the_calibration() {
+        let cal = GustCalibration {
+            curves: vec![CalibrationCurve {
+                airspeed_mps: 25.0,
+                frequency_hz: vec![0.0, 20.0, 40.0],
+                a1_rad: vec![0.0, 0.02, 0.03],
+                a2_rad: vec![0.0, 0.0, 0.0],
+            }],
+        };
+        let c = cal.sweep_envelope_rad(25.0, 0.0, 40.0, 4.0);
+        let env = |t: f64| c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * c[4])));
+        // A quartic through a two-segment line: within 1 mrad of the knot-free parts.
+        for (t, want) in [(0.0, 0.0), (1.0, 0.01), (3.0, 0.025), (4.0, 0.03)] {
+            assert!((env(t) - want).abs() < 1e-3, "t {t}: {} vs {want}", env(t));
+        }
     }
 
     #[test]

@@ -120,6 +120,8 @@ const MIN_OSC_HZ: f64 = 0.2;
 /// The ONERA stall states are decoupled in attached flow and appear as roots with damping
 /// ratio ~0.83; structural roots of interest are far less damped.
 const MAX_TRACK_DAMPING: f64 = 0.6;
+/// A failed equilibrium halves the speed step down to du / 16 before it counts as divergence.
+const MAX_STEP_HALVINGS: f64 = 16.0;
 
 fn oscillatory(ev: &[Complex<f64>]) -> Vec<Complex<f64>> {
     let mut v: Vec<_> = ev
@@ -171,6 +173,7 @@ pub fn flutter_sweep(
     let mut tracked: Vec<Complex<f64>> = Vec::new();
     let mut prev_u = u;
     let mut prev_real_max = f64::NEG_INFINITY;
+    let mut step = du_mps;
     while u <= u_max_mps + 1e-9 {
         let flow = Flow {
             airspeed_mps: u,
@@ -179,7 +182,15 @@ pub fn flutter_sweep(
         let (ev, eq, _) = match linear_roots(params, flow, state.as_deref()) {
             Ok(r) => r,
             // Past a static divergence the equilibrium ceases to exist: stop the sweep there.
+            // But past flutter the time-marching fallback of the statics diverges too, so a
+            // failure right after a good speed may be a flutter crossing the step jumped over
+            // (large static deflection at theta0 = 2 deg): close in on it first.
             Err(ModelError::NoEquilibrium { .. }) | Err(ModelError::Diverged { .. }) => {
+                if !result.sweep.is_empty() && step > du_mps / MAX_STEP_HALVINGS {
+                    step *= 0.5;
+                    u = prev_u + step;
+                    continue;
+                }
                 if result.divergence_speed_mps.is_none() {
                     result.divergence_speed_mps = Some(u);
                 }
@@ -234,7 +245,7 @@ pub fn flutter_sweep(
         }
         prev_real_max = real_max;
         prev_u = u;
-        u += du_mps;
+        u += step;
     }
     Ok(result)
 }

@@ -221,6 +221,17 @@ fn flutter_with_paper_damping_is_flap_torsion() {
     assert!(e[0] > 0.1 && e[2] > 0.1, "flap/torsion shares {e:?}");
 }
 
+/// At theta0 = 2 deg the static deflection is large near the flutter speed and the statics
+/// fail just past it: the sweep must still find the crossing with a 1 m/s step rather than
+/// report a divergence (it is at 40.2 m/s with a 0.25 m/s step; 2 % tolerance).
+#[test]
+fn flutter_at_large_static_deflection_is_not_divergence() {
+    let r = flutter_sweep(&params_at(487.925), 2f64.to_radians(), 30.0, 50.0, 1.0).expect("sweep");
+    let uf = r.flutter_speed_mps.expect("flutter found");
+    assert!((uf - 40.2).abs() / 40.2 < 0.02, "U_F {uf}");
+    assert!(r.divergence_speed_mps.is_none_or(|d| d > uf));
+}
+
 /// A time step too large for RK4 is rejected naming dt_s; a non-finite or unbounded state stops
 /// the run with a typed error naming the time and the state.
 #[test]
