@@ -1,6 +1,7 @@
 //! `gustrig bench`: measured performance, reported as rates and per-step costs (never asserted
 //! in tests: this machine's timing is noisy).
 
+use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Subcommand;
@@ -19,11 +20,24 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// The full default harmonic FRF study (40 frequencies, 10 s settle + 4 s record each):
+    /// wall time of its cases and of its outputs.
+    Study {
+        /// Rig description (TOML).
+        #[arg(long, value_name = "FILE", default_value = "rig-config/duke-hale.toml")]
+        rig: PathBuf,
+        /// Worker threads (default: one per core).
+        #[arg(long, value_name = "N")]
+        threads: Option<usize>,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 pub fn run(c: BenchCommand) -> CmdResult {
     match c {
         BenchCommand::Model { seconds, json } => model(seconds, json),
+        BenchCommand::Study { rig, threads, json } => crate::study::bench(&rig, threads, json),
     }
 }
 

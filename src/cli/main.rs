@@ -16,6 +16,7 @@ mod run;
 mod signals;
 mod sim_rig;
 mod simulate;
+mod study;
 
 use clap::{Parser, Subcommand};
 
@@ -62,6 +63,12 @@ enum Command {
     Replay(replay::ReplayArgs),
     /// Salvage a session whose writer died into a finished MCAP.
     Recover(recover::RecoverArgs),
+    /// The paper's computations with the model alone, in parallel, optionally sharded
+    /// (CSV, PNG, SVG, summary.json).
+    Study {
+        #[command(subcommand)]
+        command: study::StudyCommand,
+    },
     /// Performance benchmarks.
     Bench {
         #[command(subcommand)]
@@ -84,6 +91,7 @@ fn main() {
         Command::Static(a) => model_cmd::statics(a),
         Command::Flutter(a) => model_cmd::flutter(a),
         Command::Simulate(a) => simulate::run(a),
+        Command::Study { command } => study::run(command),
         Command::Bench { command } => bench::run(command),
         Command::Can { command } => can_cmd::run(command),
         Command::Run(a) => run::run(a),

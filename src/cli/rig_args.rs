@@ -52,13 +52,18 @@ impl RigArgs {
             (None, None) => SupportSelect::Default,
         };
         let mut p = cfg.model_params(&sel).map_err(bad_input)?;
-        if let Some(d) = self.damping {
-            p.damping = match d {
-                DampingArg::Paper => DampingModel::Paper,
-                DampingArg::Coupled => DampingModel::Coupled,
-            };
-        }
+        apply_damping(&mut p, self.damping);
         Ok((cfg, p))
+    }
+}
+
+/// `--damping` overrides the rig file's structural damping model.
+pub fn apply_damping(p: &mut ModelParams, d: Option<DampingArg>) {
+    if let Some(d) = d {
+        p.damping = match d {
+            DampingArg::Paper => DampingModel::Paper,
+            DampingArg::Coupled => DampingModel::Coupled,
+        };
     }
 }
 

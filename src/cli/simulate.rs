@@ -49,9 +49,10 @@ pub struct SimulateArgs {
     pub json: bool,
 }
 
-const OUTPUT_RATE_HZ: f64 = 256.0;
+/// The rig's sample rate: studies and the simulate CSV are sampled like the experiment.
+pub const OUTPUT_RATE_HZ: f64 = 256.0;
 
-const CHANNELS: [&str; 5] = [
+pub const CHANNELS: [&str; 5] = [
     "root_displacement_m",
     "midspan_flap_accel_mps2",
     "tip_flap_accel_mps2",
@@ -59,7 +60,7 @@ const CHANNELS: [&str; 5] = [
     "tip_twist_rad",
 ];
 
-fn channel_values(o: &SensorOutputs) -> [f64; 5] {
+pub fn channel_values(o: &SensorOutputs) -> [f64; 5] {
     [
         o.root_displacement_m,
         o.midspan_flap_accel_mps2,

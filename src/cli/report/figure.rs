@@ -41,11 +41,16 @@ pub struct Figure {
     pub panels: Vec<Panel>,
 }
 
-const COLOURS: [RGBColor; 4] = [
+// The first two are the paper's test/theory pair; studies with more series (six modes,
+// four gust shapes) use the rest.
+const COLOURS: [RGBColor; 7] = [
     RGBColor(200, 30, 30),
     RGBColor(20, 70, 200),
     RGBColor(20, 150, 60),
     RGBColor(120, 120, 120),
+    RGBColor(230, 140, 0),
+    RGBColor(140, 40, 170),
+    RGBColor(0, 160, 170),
 ];
 
 const WIDTH: u32 = 1000;

@@ -4,7 +4,8 @@
 //! `index.html` tying them together.
 
 mod data;
-mod figure;
+/// Shared with `study`, which draws its figures with the same helpers.
+pub mod figure;
 mod figures;
 mod html;
 

@@ -1,0 +1,233 @@
+//! `cases.json`: every case result of a run or a shard together with the spec that made them,
+//! and the merge of shards back into one complete study.
+//!
+//! Outputs (CSV, plots, summary) are rendered from this file alone, so a merged campaign and
+//! an unsharded run render the same bytes. serde_json is built with `float_roundtrip`, so the
+//! numbers read back are the numbers written.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, anyhow, bail};
+use serde::{Deserialize, Serialize};
+
+use super::cases::CaseResult;
+use super::spec::{FORMAT_VERSION, Spec};
+
+pub const CASES_FILE: &str = "cases.json";
+const FORMAT: &str = "gustrig-study-cases";
+
+/// Shard I of N takes the cases whose index is I modulo N.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    pub fn owns(&self, case_index: usize) -> bool {
+        case_index % self.count == self.index
+    }
+}
+
+impl fmt::Display for Shard {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// `I/N` with N >= 1 and 0 <= I < N (clap reports the error with the flag's name).
+pub fn parse_shard(s: &str) -> Result<Shard, String> {
+    let (i, n) = s
+        .split_once('/')
+        .ok_or_else(|| "expected I/N, e.g. 0/4 (shard I of N, counted from 0)".to_string())?;
+    let num = |v: &str, what: &str| {
+        v.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("{what} `{v}` is not a whole number (expected I/N, e.g. 0/4)"))
+    };
+    let (index, count) = (num(i, "shard index")?, num(n, "shard count")?);
+    if count == 0 {
+        return Err("the shard count N must be at least 1".into());
+    }
+    if index >= count {
+        return Err(format!(
+            "shard index {index} must be below the shard count {count} (shards are 0..{})",
+            count - 1
+        ));
+    }
+    Ok(Shard { index, count })
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaseRecord {
+    pub index: usize,
+    pub label: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub result: Option<CaseResult>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CasesFile {
+    pub format: String,
+    pub study_id: String,
+    pub spec: Spec,
+    pub total_cases: usize,
+    /// `None` for a complete study (an unsharded run or a merge).
+    pub shard: Option<Shard>,
+    /// Sorted by index.
+    pub cases: Vec<CaseRecord>,
+}
+
+impl CasesFile {
+    pub fn new(spec: Spec, shard: Option<Shard>, cases: Vec<CaseRecord>) -> Self {
+        Self {
+            format: FORMAT.into(),
+            study_id: spec.study_id(),
+            total_cases: spec.cases().len(),
+            spec,
+            shard,
+            cases,
+        }
+    }
+
+    pub fn failed(&self) -> Vec<&CaseRecord> {
+        self.cases.iter().filter(|c| c.error.is_some()).collect()
+    }
+}
+
+pub fn write(dir: &Path, f: &CasesFile) -> anyhow::Result<()> {
+    let path = dir.join(CASES_FILE);
+    let text = serde_json::to_string(f).context("serialising the case results")?;
+    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
+}
+
+/// Reads and checks one run's or shard's `cases.json` (errors name the directory).
+pub fn read(dir: &Path) -> anyhow::Result<CasesFile> {
+    let path = dir.join(CASES_FILE);
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!(
+            "{}: no {CASES_FILE} (expected the --out directory of a `gustrig study` run)",
+            dir.display()
+        )
+    })?;
+    let f: CasesFile = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a study case file", path.display()))?;
+    if f.format != FORMAT || f.spec.format_version != FORMAT_VERSION {
+        bail!(
+            "{}: format {} version {}, this gustrig reads {FORMAT} version {FORMAT_VERSION}",
+            path.display(),
+            f.format,
+            f.spec.format_version
+        );
+    }
+    if f.study_id != f.spec.study_id() {
+        bail!(
+            "{}: study_id {} does not match its own parameters (edited or damaged file)",
+            path.display(),
+            f.study_id
+        );
+    }
+    let total = f.spec.cases().len();
+    if f.total_cases != total {
+        bail!(
+            "{}: total_cases {} but its parameters give {total} cases",
+            path.display(),
+            f.total_cases
+        );
+    }
+    if let Some(c) = f.cases.iter().find(|c| c.index >= total) {
+        bail!(
+            "{}: case index {} is outside the study's {total} cases",
+            path.display(),
+            c.index
+        );
+    }
+    Ok(f)
+}
+
+/// Joins shards of one study: same identity, every case exactly once.
+pub fn merge(inputs: Vec<(PathBuf, CasesFile)>) -> anyhow::Result<CasesFile> {
+    let Some((first_dir, first)) = inputs.first() else {
+        bail!("study merge: no input directories");
+    };
+    for (dir, f) in &inputs[1..] {
+        if f.study_id != first.study_id {
+            bail!(
+                "{}: a shard of another study (study_id {}, {}) than {} (study_id {}, {}): \
+                 shards must come from the same command, parameters and rig",
+                dir.display(),
+                f.study_id,
+                f.spec.study.kind(),
+                first_dir.display(),
+                first.study_id,
+                first.spec.study.kind()
+            );
+        }
+    }
+    let mut owner: BTreeMap<usize, (&Path, CaseRecord)> = BTreeMap::new();
+    for (dir, f) in &inputs {
+        for c in &f.cases {
+            if let Some((other, _)) = owner.get(&c.index) {
+                bail!(
+                    "case {} ({}) is in both {} and {}: give each shard once",
+                    c.index,
+                    c.label,
+                    other.display(),
+                    dir.display()
+                );
+            }
+            owner.insert(c.index, (dir.as_path(), c.clone()));
+        }
+    }
+    let missing: Vec<usize> = (0..first.total_cases)
+        .filter(|i| !owner.contains_key(i))
+        .collect();
+    if !missing.is_empty() {
+        let shown: Vec<String> = missing.iter().take(12).map(|i| i.to_string()).collect();
+        let given: Vec<String> = inputs
+            .iter()
+            .map(|(_, f)| f.shard.map_or("complete".to_string(), |s| s.to_string()))
+            .collect();
+        return Err(anyhow!(
+            "{} of {} cases missing (case {}{}); shards given: {}",
+            missing.len(),
+            first.total_cases,
+            shown.join(", "),
+            if missing.len() > shown.len() {
+                ", ..."
+            } else {
+                ""
+            },
+            given.join(", ")
+        ));
+    }
+    let cases = owner.into_values().map(|(_, c)| c).collect();
+    Ok(CasesFile::new(first.spec.clone(), None, cases))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shard_syntax_and_ownership() {
+        let s = parse_shard("1/3").expect("valid");
+        assert!(s.owns(4) && !s.owns(3));
+        assert!(parse_shard("3/3").expect_err("I = N").contains("below"));
+        assert!(
+            parse_shard("0/0")
+                .expect_err("N = 0")
+                .contains("at least 1")
+        );
+        assert!(
+            parse_shard("a/2")
+                .expect_err("letters")
+                .contains("whole number")
+        );
+        assert!(parse_shard("2").expect_err("no slash").contains("I/N"));
+    }
+}
