@@ -731,3 +731,18 @@ fn bad_arguments_exit_2_naming_the_argument() {
         fails_with(&a, 2, needle);
     }
 }
+
+/// `bench study` runs the full default harmonic FRF and reports its timings (never asserted:
+/// the machine is shared) and its size.
+#[test]
+fn bench_study_reports_the_default_frf() {
+    let o = gustrig(&["bench", "study", "--rig", RIG, "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    assert_eq!(v["cases"], 40);
+    assert_eq!(v["model_time_s"].as_f64(), Some(560.0));
+    assert_eq!(v["rk4_steps"].as_f64(), Some(560.0 * 2048.0));
+    for k in ["compute_wall_s", "outputs_wall_s", "total_wall_s"] {
+        assert!(v[k].as_f64().is_some_and(|t| t > 0.0), "{k}: {}", v[k]);
+    }
+}

@@ -95,3 +95,16 @@ fn model(seconds: f64, as_json: bool) -> CmdResult {
     }
     Ok(())
 }
+
+/// CPU time (user + system, all threads) this process has used, from /proc (Linux); None
+/// elsewhere. Benchmarks report it beside wall time because the machine is shared.
+pub fn process_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are the 12th and 13th.
+    let rest = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    // USER_HZ is 100 on every Linux configuration we run on.
+    Some((utime + stime) / 100.0)
+}

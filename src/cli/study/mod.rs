@@ -260,9 +260,11 @@ pub fn bench(rig: &Path, threads: Option<usize>, as_json: bool) -> CmdResult {
     };
     let steps_per_case = ((h.settle_s + h.record_s) / ctx.base.dt_s).round();
     let cases: Vec<(usize, Case)> = spec.cases().into_iter().enumerate().collect();
+    let cpu0 = crate::bench::process_cpu_s();
     let t0 = Instant::now();
     let records = execute(&spec, &ctx, &cases, threads)?;
     let compute_s = t0.elapsed().as_secs_f64();
+    let cpu_s = crate::bench::process_cpu_s().zip(cpu0).map(|(b, a)| b - a);
     let dir = std::env::temp_dir().join(format!("gustrig-bench-study-{}", std::process::id()));
     create_dir(&dir)?;
     let file = CasesFile::new(spec.clone(), None, records);
@@ -283,19 +285,29 @@ pub fn bench(rig: &Path, threads: Option<usize>, as_json: bool) -> CmdResult {
         "compute_wall_s": compute_s,
         "outputs_wall_s": outputs_s,
         "total_wall_s": compute_s + outputs_s,
-        "ns_per_step_per_thread": 1e9 * compute_s * used as f64 / steps,
+        // On a shared machine the workers may not get their cores: the CPU time shows the
+        // cost of the work itself, the utilisation how much of the cores it got.
+        "compute_cpu_s": cpu_s,
+        "cpu_ns_per_step": cpu_s.map(|c| 1e9 * c / steps),
+        "core_utilisation": cpu_s.map(|c| c / (compute_s * used as f64)),
     });
     if as_json {
         println!("{v}");
     } else {
+        let cpu = cpu_s.map_or(String::new(), |c| {
+            format!(
+                "; cases used {c:.3} s of CPU ({:.0} ns per step, {:.0} % of {used} cores)",
+                1e9 * c / steps,
+                100.0 * c / (compute_s * used as f64)
+            )
+        });
         println!(
             "study harmonic-frf: {} cases, {:.0} s of model time ({:.3e} RK4 steps) on {used} threads: \
-             cases {compute_s:.3} s + outputs {outputs_s:.3} s = {:.3} s wall ({:.0} ns per step per thread)",
+             cases {compute_s:.3} s + outputs {outputs_s:.3} s = {:.3} s wall{cpu}",
             cases.len(),
             n * (h.settle_s + h.record_s),
             steps,
             compute_s + outputs_s,
-            1e9 * compute_s * used as f64 / steps
         );
     }
     Ok(())
