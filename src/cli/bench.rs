@@ -1,6 +1,7 @@
 //! `gustrig bench`: measured performance, reported as rates and per-step costs (never asserted
 //! in tests: this machine's timing is noisy).
 
+use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Subcommand;
@@ -19,11 +20,24 @@ pub enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// The full default harmonic FRF study (40 frequencies, 10 s settle + 4 s record each):
+    /// wall time of its cases and of its outputs.
+    Study {
+        /// Rig description (TOML).
+        #[arg(long, value_name = "FILE", default_value = "rig-config/duke-hale.toml")]
+        rig: PathBuf,
+        /// Worker threads (default: one per core).
+        #[arg(long, value_name = "N")]
+        threads: Option<usize>,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 pub fn run(c: BenchCommand) -> CmdResult {
     match c {
         BenchCommand::Model { seconds, json } => model(seconds, json),
+        BenchCommand::Study { rig, threads, json } => crate::study::bench(&rig, threads, json),
     }
 }
 
@@ -80,4 +94,17 @@ fn model(seconds: f64, as_json: bool) -> CmdResult {
         );
     }
     Ok(())
+}
+
+/// CPU time (user + system, all threads) this process has used, from /proc (Linux); None
+/// elsewhere. Benchmarks report it beside wall time because the machine is shared.
+pub fn process_cpu_s() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are the 12th and 13th.
+    let rest = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    // USER_HZ is 100 on every Linux configuration we run on.
+    Some((utime + stime) / 100.0)
 }
