@@ -79,3 +79,22 @@ fn dump_on_a_missing_interface_is_a_clear_error() {
     assert!(err.contains("vcan-missing0"), "{err}");
     assert!(!err.contains("panicked"));
 }
+
+/// A reader that stops early (`gustrig mcap info FILE | head -1`) ends gustrig quietly: no
+/// panic on the closed pipe. The read end is closed before gustrig writes anything, so every
+/// write meets EPIPE.
+#[test]
+fn closed_stdout_pipe_is_not_a_panic() {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_gustrig"))
+        .args(["mcap", "info", "tests/fixtures/session-v1.mcap"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn gustrig");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("wait");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_ne!(out.status.code(), Some(101), "{err}");
+}

@@ -19,3 +19,10 @@ pub const MODEL_NUMERICS_KEY: &str = "model_numerics";
 pub use realtime_runner::{Lateness, RealtimeSpec, run_realtime};
 pub use results::{PointResult, Results};
 pub use virtual_runner::{Outcome, RunSpec, TickObserver, predictor_for, run_virtual};
+
+/// The source revision this build was made from (`git rev-parse`, "-modified" when the work
+/// tree had uncommitted changes), or "unknown" outside a git checkout.
+pub const GIT_HASH: &str = match option_env!("GUSTRIG_GIT_HASH") {
+    Some(h) => h,
+    None => "unknown",
+};

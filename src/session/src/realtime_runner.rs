@@ -150,6 +150,13 @@ pub fn run_realtime(
     let mut info = SessionInfo::default();
     for (k, v) in [
         ("gustrig_version", env!("CARGO_PKG_VERSION").to_string()),
+        ("git_hash", crate::GIT_HASH.to_string()),
+        (
+            "host",
+            std::fs::read_to_string("/proc/sys/kernel/hostname")
+                .map(|h| h.trim().to_string())
+                .unwrap_or_else(|_| "unknown".into()),
+        ),
         (
             crate::MODEL_NUMERICS_KEY,
             gustrig_model::numerics_identity(),

@@ -167,12 +167,7 @@ pub fn run_virtual(
     let mut info = SessionInfo::default();
     for (k, v) in [
         ("gustrig_version", env!("CARGO_PKG_VERSION").to_string()),
-        (
-            "git_hash",
-            option_env!("GUSTRIG_GIT_HASH")
-                .unwrap_or("unknown")
-                .to_string(),
-        ),
+        ("git_hash", crate::GIT_HASH.to_string()),
         (
             crate::MODEL_NUMERICS_KEY,
             gustrig_model::numerics_identity(),
