@@ -18,7 +18,7 @@ w=$(secs "$bin" run --plan rig-config/plans/ten-minutes.toml --out "$out/ten.mca
 rig_s=$("$bin" mcap info "$out/ten.mcap" --json | python3 -c 'import json,sys; d=json.load(sys.stdin); c=[c for c in d["channels"] if c["topic"]=="/controller/tick"][0]; print((c["last_log_time_ns"]-c["first_log_time_ns"])/1e9)')
 bytes=$(stat -c %s "$out/ten.mcap")
 printf 'wall %.2f s for %.1f s of rig time: %.0fx real time\n' "$w" "$rig_s" "$(echo "$rig_s / $w" | bc -l)"
-printf 'log %.1f MB: %.0f MB per hour of session\n' "$(echo "$bytes / 1e6" | bc -l)" "$(echo "$bytes / 1e6 * 3600 / $rig_s" | bc -l)"
+printf 'log %.1f MB: %.0f MB per hour of session\n' "$(echo "$bytes / 1000000" | bc -l)" "$(echo "$bytes / 1000000 * 3600 / $rig_s" | bc -l)"
 
 echo "== replay --verify of it"
 w=$(secs "$bin" replay "$out/ten.mcap" --verify)
@@ -27,4 +27,4 @@ printf 'wall %.2f s: %.0fx real time\n' "$w" "$(echo "$rig_s / $w" | bc -l)"
 echo "== report of a one-hour session"
 "$bin" run --plan rig-config/plans/one-hour.toml --out "$out/hour.mcap" >/dev/null
 w=$(secs "$bin" report "$out/hour.mcap" --out "$out/hour-report")
-printf 'report of %.0f MB (one hour): %.2f s wall\n' "$(echo "$(stat -c %s "$out/hour.mcap") / 1e6" | bc -l)" "$w"
+printf 'report of %.0f MB (one hour): %.2f s wall\n' "$(echo "$(stat -c %s "$out/hour.mcap") / 1000000" | bc -l)" "$w"
