@@ -317,7 +317,7 @@ fn strip_loads<const N: usize, const NA: usize>(
     work: &mut StripWork,
 ) -> bool {
     let (n, nv, nw, na) = (dim::<N>(c.n), c.nv, c.nw, dim::<NA>(c.na));
-    let s = work.rows(na);
+    let mut s = work.rows(na);
     let o = &p.aero.onera;
     let (b, chord, span) = (c.semichord, c.chord, c.span);
     let u = flow.airspeed_mps;
@@ -396,17 +396,9 @@ fn strip_loads<const N: usize, const NA: usize>(
             s.fv[l] = -s.drag[l];
         }
     } else if all_small {
-        for l in 0..na {
-            let (sn, cs) = series_sin_cos(s.phi_in[l]);
-            s.fw[l] = s.lift[l] * cs + s.drag[l] * sn;
-            s.fv[l] = s.lift[l] * sn - s.drag[l] * cs;
-        }
+        tilt_loads(&mut s, na, series_sin_cos);
     } else {
-        for l in 0..na {
-            let (sn, cs) = small_sin_cos(s.phi_in[l]);
-            s.fw[l] = s.lift[l] * cs + s.drag[l] * sn;
-            s.fv[l] = s.lift[l] * sn - s.drag[l] * cs;
-        }
+        tilt_loads(&mut s, na, small_sin_cos);
     }
 
     // The polar is exactly linear below the stall angle, so the deficits are exactly zero
@@ -426,6 +418,17 @@ fn strip_loads<const N: usize, const NA: usize>(
         }
     }
     any_stall
+}
+
+/// Lift and drag resolved into the flap and lag directions through the inflow angle. One
+/// instance per sin/cos, so the all-small-angle one stays a vectorisable loop.
+#[inline(always)]
+fn tilt_loads(s: &mut Rows<'_>, na: usize, sin_cos: impl Fn(f64) -> (f64, f64)) {
+    for l in 0..na {
+        let (sn, cs) = sin_cos(s.phi_in[l]);
+        s.fw[l] = s.lift[l] * cs + s.drag[l] * sn;
+        s.fv[l] = s.lift[l] * sn - s.drag[l] * cs;
+    }
 }
 
 /// Munk moment of the tip slender body, on the torsion modes.
