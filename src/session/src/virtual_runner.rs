@@ -50,8 +50,34 @@ pub type TickObserver<'a> = &'a mut dyn FnMut(&TickRecord, Option<&Event>);
 pub(crate) const DBC: &str = include_str!("../../../firmware-interfaces/gustrig.dbc");
 
 /// Extra rig time each segment may take beyond its nominal length (airspeed changes, settling)
-/// before the virtual run is declared stuck: 30 s.
-const SEGMENT_ALLOWANCE_TICKS: u64 = 30 * 256;
+/// before the virtual run is declared stuck.
+const SEGMENT_ALLOWANCE_S: f64 = 30.0;
+
+/// Rig time beyond the plan's nominal length a virtual run may take (start-up and the
+/// per-segment allowance): the stuck-run bound and the log's disk estimate both use it.
+fn allowance_s(plan: &TestPlan) -> f64 {
+    120.0 + plan.segments.len() as f64 * SEGMENT_ALLOWANCE_S
+}
+
+/// The first segment that sets an airspeed and the support it names: where the truth plant
+/// and the predictor start.
+fn first_condition(
+    plan: &TestPlan,
+) -> Result<(&gustrig_rig::control::plan::Segment, SupportSelect), SessionError> {
+    let first = plan
+        .segments
+        .iter()
+        .find(|s| s.airspeed_mps.is_some())
+        .ok_or_else(|| SessionError::NoAirspeed {
+            file: plan.file.clone(),
+        })?;
+    let support = first
+        .support
+        .clone()
+        .map(SupportSelect::Named)
+        .unwrap_or(SupportSelect::Default);
+    Ok((first, support))
+}
 
 /// The files that make a session self-describing: rig, plan and the CAN database.
 pub(crate) fn attach_session_files(h: &LoggerHandle, rig_text: Vec<u8>, plan_text: Vec<u8>) {
@@ -94,18 +120,7 @@ pub(crate) fn flush_batch(h: &LoggerHandle, b: &mut Batch) {
 /// The predictor as every run and replay builds it: the predictor's model parameters for the
 /// plan's first support and root pitch, the generator calibration and frequency ratio.
 pub fn predictor_for(cfg: &RigConfig, plan: &TestPlan) -> Result<Predictor, SessionError> {
-    let first = plan
-        .segments
-        .iter()
-        .find(|s| s.airspeed_mps.is_some())
-        .ok_or_else(|| SessionError::NoAirspeed {
-            file: plan.file.clone(),
-        })?;
-    let support = first
-        .support
-        .clone()
-        .map(SupportSelect::Named)
-        .unwrap_or(SupportSelect::Default);
+    let (first, support) = first_condition(plan)?;
     Ok(Predictor::new(
         cfg.model_params(&support)?,
         cfg.gust_calibration(),
@@ -131,23 +146,8 @@ pub fn run_virtual(
     } = spec;
     let mut observer = observer;
     let wall = Instant::now();
-    crate::preflight::check(
-        out,
-        plan,
-        120.0 + plan.segments.len() as f64 * SEGMENT_ALLOWANCE_TICKS as f64 / 256.0,
-    )?;
-    let first = plan
-        .segments
-        .iter()
-        .find(|s| s.airspeed_mps.is_some())
-        .ok_or_else(|| SessionError::NoAirspeed {
-            file: plan.file.clone(),
-        })?;
-    let support = first
-        .support
-        .clone()
-        .map(SupportSelect::Named)
-        .unwrap_or(SupportSelect::Default);
+    crate::preflight::check(out, plan, allowance_s(plan))?;
+    let (first, support) = first_condition(plan)?;
     let start_u = first.airspeed_mps.unwrap_or(0.0);
 
     let bus = VirtualBus::new(BusConfig {
@@ -205,8 +205,7 @@ pub fn run_virtual(
     let mut prompt_since: Option<u64> = None;
     let mut last_prearm = None;
     // Nominal plan time plus generous room for airspeed waits and start-up.
-    let max_ticks = ((plan.nominal_duration_s() + 120.0) * 256.0) as u64
-        + plan.segments.len() as u64 * SEGMENT_ALLOWANCE_TICKS;
+    let max_ticks = ((plan.nominal_duration_s() + allowance_s(plan)) * 256.0) as u64;
     let mut trip = None;
     let mut tick = 0u64;
     let mut batch: Batch = Vec::with_capacity(64);
