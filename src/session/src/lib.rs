@@ -3,6 +3,7 @@
 //! and collects the per-point results. The binary and the simulation tests share it.
 
 mod error;
+mod event_log;
 pub mod live;
 pub mod live_tracker;
 pub mod preflight;

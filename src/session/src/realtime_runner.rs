@@ -20,6 +20,7 @@ use gustrig_rig::control::{
 use gustrig_telemetry::{LogItem, Logger, SessionInfo, SessionWriter, Topic};
 
 use crate::error::SessionError;
+use crate::event_log::{bus_event_json, event_json, operator_json, overrun_json};
 use crate::live::{LiveServer, command_code, command_of};
 use crate::live_tracker::LiveTracker;
 use crate::results::Results;
@@ -226,27 +227,21 @@ pub fn run_realtime(
                     batch.push((Topic::Tick, rec.time_ns, d));
                 }
                 if item.overrun {
-                    let v = serde_json::json!({"tick": rec.tick, "overrun": true});
-                    batch.push((Topic::Event, rec.time_ns, v.to_string().into_bytes()));
+                    batch.push((Topic::Event, rec.time_ns, overrun_json(rec.tick)));
                 }
                 if item.operator != OperatorCommand::None {
-                    let v = serde_json::json!({"tick": rec.tick, "operator": format!("{:?}", item.operator)});
-                    batch.push((Topic::Event, rec.time_ns, v.to_string().into_bytes()));
+                    let d = operator_json(rec.tick, item.operator);
+                    batch.push((Topic::Event, rec.time_ns, d));
                 }
                 for e in item.bus_events.iter().flatten() {
-                    let v = serde_json::json!({"tick": rec.tick, "bus_event": format!("{e:?}")});
-                    batch.push((Topic::Event, rec.time_ns, v.to_string().into_bytes()));
+                    batch.push((Topic::Event, rec.time_ns, bus_event_json(rec.tick, *e)));
                 }
-                if let Some(e) = ev
-                    && let Ok(mut v) = serde_json::to_value(e)
-                {
-                    if let Some(o) = v.as_object_mut() {
-                        o.insert("tick".into(), serde_json::json!(rec.tick));
-                        if let Event::Tripped { trip: t } = e {
-                            o.insert("text".into(), serde_json::json!(t.describe()));
-                        }
-                    }
-                    if let Ok(d) = serde_json::to_vec(&v) {
+                if let Some(e) = ev {
+                    let text = match e {
+                        Event::Tripped { trip: t } => Some(t.describe()),
+                        _ => None,
+                    };
+                    if let Ok(d) = event_json(rec.tick, &e, text.as_deref()) {
                         batch.push((Topic::Event, rec.time_ns, d));
                     }
                 }

@@ -20,6 +20,7 @@ use gustrig_simrig::{FaultSchedule, SimOptions, VirtualRig};
 use gustrig_telemetry::{LogItem, Logger, LoggerHandle, SessionInfo, SessionWriter, Topic};
 
 use crate::error::SessionError;
+use crate::event_log::{bus_event_json, event_json, operator_json, overrun_json};
 use crate::results::Results;
 
 #[derive(Debug)]
@@ -227,14 +228,7 @@ pub fn run_virtual(
         events.clear();
         while let Some(e) = port.poll_events() {
             // Replay must feed the same bus events to the step.
-            log(
-                &mut batch,
-                Topic::Event,
-                now,
-                serde_json::to_vec(
-                    &serde_json::json!({"tick": tick, "bus_event": format!("{e:?}")}),
-                )?,
-            );
+            log(&mut batch, Topic::Event, now, bus_event_json(tick, e));
             events.push(e);
         }
         let operator = match controller.state() {
@@ -253,14 +247,7 @@ pub fn run_virtual(
             _ => OperatorCommand::None,
         };
         if operator != OperatorCommand::None {
-            log(
-                &mut batch,
-                Topic::Event,
-                now,
-                serde_json::to_vec(
-                    &serde_json::json!({"tick": tick, "operator": format!("{operator:?}")}),
-                )?,
-            );
+            log(&mut batch, Topic::Event, now, operator_json(tick, operator));
         }
         // A `loop-stall` fault rehearses missed deadlines; logged like a real overrun so that
         // replay feeds it back.
@@ -270,12 +257,7 @@ pub fn run_virtual(
             .next()
             .is_some();
         if overrun {
-            log(
-                &mut batch,
-                Topic::Event,
-                now,
-                serde_json::to_vec(&serde_json::json!({"tick": tick, "overrun": true}))?,
-            );
+            log(&mut batch, Topic::Event, now, overrun_json(tick));
         }
         let outputs = controller.step(&TickInputs {
             frames: &frames,
@@ -317,12 +299,8 @@ pub fn run_virtual(
             if let Event::PreArmRefused { reason } = ev {
                 last_prearm = Some(reason);
             }
-            let mut v = serde_json::to_value(ev)?;
-            if let Some(o) = v.as_object_mut() {
-                o.insert("tick".into(), serde_json::json!(tick));
-                o.insert("text".into(), serde_json::json!(text));
-            }
-            log(&mut batch, Topic::Event, now, serde_json::to_vec(&v)?);
+            let d = event_json(tick, &ev, Some(&text))?;
+            log(&mut batch, Topic::Event, now, d);
             if let Event::SegmentFinished { segment } = ev {
                 let label = controller
                     .segments()
