@@ -10,6 +10,7 @@ pub mod preflight;
 pub mod realtime_runner;
 pub mod results;
 pub mod rt_knobs;
+mod shell;
 pub mod virtual_runner;
 
 pub use error::SessionError;

@@ -1,8 +1,9 @@
 //! The real-clock runner: the same control step paced at 256 Hz on absolute deadlines against
 //! any CAN backend (the iceoryx2 virtual bus to a `gustrig sim-rig` process, or SocketCAN).
 //! The loop thread owns only the backend: the predictor runs in its own thread behind a
-//! bounded queue, and the logger behind another; both are fed with `try_send`, so the loop
-//! never waits for them. Overruns are counted and whole missed periods skipped, never burst.
+//! bounded, preallocated queue fed with `try_send`, so the loop never waits for it; the I/O
+//! (logger, live telemetry, candump) runs on the tokio shell (`shell.rs`) behind the
+//! predictor thread. Overruns are counted and whole missed periods skipped, never burst.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -17,14 +18,15 @@ use gustrig_rig::control::{
     ControlLimits, Controller, Event, OperatorCommand, SupervisorState, TICK_NS, TestPlan,
     TickInputs, TickRecord,
 };
-use gustrig_telemetry::{LogItem, Logger, SessionInfo, SessionWriter, Topic};
+use gustrig_telemetry::{LogItem, SessionInfo, SessionWriter, Topic};
 
 use crate::error::SessionError;
 use crate::event_log::{bus_event_json, event_json, operator_json, overrun_json};
-use crate::live::{LiveServer, command_code, command_of};
+use crate::live::command_of;
 use crate::live_tracker::LiveTracker;
 use crate::results::Results;
 use crate::rt_knobs::{KnobReport, KnobRequest};
+use crate::shell::{Shell, ShellEvent, ShellSpec};
 use crate::virtual_runner::{Outcome, attach_session_files, frame_json, predictor_for};
 
 #[derive(Debug)]
@@ -174,99 +176,59 @@ pub fn run_realtime(
     for (k, v) in &spec.metadata {
         info.entries.insert(k.clone(), v.clone());
     }
-    let logger = Logger::spawn(SessionWriter::create(spec.out, &info)?, 1 << 14)?;
-    let h = logger.handle();
+    let (shell, feed) = Shell::start(ShellSpec {
+        writer: SessionWriter::create(spec.out, &info)?,
+        log_capacity: 1 << 14,
+        live_name: spec.live_name.clone(),
+        candump: spec.candump.clone(),
+        iface: spec.backend_name.clone(),
+        operator: operator_cmd.clone(),
+    })?;
+    let h = feed.log.clone();
     attach_session_files(&h, spec.rig_text, spec.plan_text);
 
-    // Predictor thread: consumes records, logs predictions, accumulates the point results.
+    // Predictor thread: consumes records, encodes the log records, runs the predictor and the
+    // point results, and feeds the shell.
     let (ptx, prx) = sync_channel::<LoopItem>(1024);
     let mut predictor = predictor_for(cfg, plan)?;
-    let ph = h.clone();
     let segments = plan.segments.clone();
     let mut tracker = LiveTracker::new(plan);
-    let live_name = spec.live_name.clone();
-    let (ready_tx, ready_rx) = sync_channel::<Result<(), SessionError>>(1);
-    let pending = operator_cmd.clone();
-    let candump_path = spec.candump.clone();
-    let iface = spec.backend_name.clone();
+    let want_capture = spec.candump.is_some();
     let pthread = std::thread::Builder::new()
         .name("gustrig-predictor".into())
         .spawn(move || {
             let mut results = Results::default();
-            let mut progress = Progress::default();
-            // iceoryx2 ports stay on the thread that made them.
-            let opened = live_name
-                .as_deref()
-                .map(LiveServer::open)
-                .transpose()
-                .and_then(|l| Ok((l, candump_path.as_deref().map(Capture::create).transpose()?)));
-            let (live, mut capture) = match opened {
-                Ok(x) => {
-                    let _ = ready_tx.send(Ok(()));
-                    x
-                }
-                Err(e) => {
-                    let _ = ready_tx.send(Err(e));
-                    return results;
-                }
-            };
             for item in prx {
-                let (rec, ev) = (item.rec, item.event);
-                let mut batch = Vec::with_capacity(12);
-                for (t, f) in &item.rx {
-                    if let Some(f) = f {
-                        // log_time is the tick that consumed the frame (replay feeds it to
-                        // that tick); the payload keeps the arrival time.
-                        batch.push((Topic::CanRx, rec.time_ns, frame_json(*t, f)));
-                    }
-                }
-                for f in item.tx.iter().flatten() {
-                    batch.push((Topic::CanTx, item.now_ns, frame_json(item.now_ns, f)));
-                }
-                if let Ok(d) = serde_json::to_vec(&rec) {
-                    batch.push((Topic::Tick, rec.time_ns, d));
-                }
-                if item.overrun {
-                    batch.push((Topic::Event, rec.time_ns, overrun_json(rec.tick)));
-                }
-                if item.operator != OperatorCommand::None {
-                    let d = operator_json(rec.tick, item.operator);
-                    batch.push((Topic::Event, rec.time_ns, d));
-                }
-                for e in item.bus_events.iter().flatten() {
-                    batch.push((Topic::Event, rec.time_ns, bus_event_json(rec.tick, *e)));
-                }
-                if let Some(e) = ev {
-                    let text = match e {
-                        Event::Tripped { trip: t } => Some(t.describe()),
-                        _ => None,
-                    };
-                    if let Ok(d) = event_json(rec.tick, &e, text.as_deref()) {
-                        batch.push((Topic::Event, rec.time_ns, d));
-                    }
-                }
-                ph.try_log(LogItem::Batch(batch));
-                if let Some(c) = capture.as_mut() {
-                    c.write(&item, &iface);
+                let rec = item.rec;
+                feed.log.try_log(LogItem::Batch(log_batch(&item)));
+                if want_capture {
+                    let rx = item
+                        .rx
+                        .iter()
+                        .filter_map(|(_, f)| f.map(|f| (item.now_ns, f)));
+                    let tx = item.tx.iter().flatten().map(|f| (item.now_ns, *f));
+                    feed.capture(rx.chain(tx).collect());
                 }
                 let pred = predictor.on_tick(&rec).ok();
                 let status = tracker.on_tick(&rec, pred.as_ref());
-                progress.show(status);
-                if let Some(live) = &live {
-                    serve_live(live, status, &item, &segments, &pending);
+                if rec.tick.is_multiple_of(8) || item.event.is_some() {
+                    feed.status.send_replace(*status);
+                }
+                for e in shell_events(&item, &segments) {
+                    feed.event(e);
                 }
                 let Some(pred) = pred else {
                     continue;
                 };
                 if let Ok(data) = serde_json::to_vec(&pred) {
-                    ph.try_log(LogItem::Message {
+                    feed.log.try_log(LogItem::Message {
                         topic: Topic::Prediction,
                         log_time_ns: rec.time_ns,
                         data,
                     });
                 }
                 results.on_tick(&rec, Some(&pred));
-                if let Some(Event::SegmentFinished { segment }) = ev {
+                if let Some(Event::SegmentFinished { segment }) = item.event {
                     let label = segments
                         .get(segment as usize)
                         .map(|s| s.label.clone())
@@ -274,7 +236,7 @@ pub fn run_realtime(
                     if let Some(r) = results.finish_segment(segment, &label)
                         && let Ok(data) = serde_json::to_vec(r)
                     {
-                        ph.try_log(LogItem::Message {
+                        feed.log.try_log(LogItem::Message {
                             topic: Topic::PointResult,
                             log_time_ns: rec.time_ns,
                             data,
@@ -282,22 +244,9 @@ pub fn run_realtime(
                     }
                 }
             }
-            if let Some(c) = capture.take() {
-                c.finish();
-            }
             results
         })
         .map_err(|e| SessionError::Thread(e.to_string()))?;
-    let live_ready = ready_rx
-        .recv()
-        .unwrap_or_else(|_| Err(SessionError::Thread("the predictor thread ended".into())));
-    if let Err(e) = live_ready {
-        drop(ptx);
-        let _ = pthread.join();
-        drop(h);
-        let _ = logger.finish();
-        return Err(e);
-    }
 
     // After the helper threads exist, so that they keep the normal policy and any CPU.
     let knobs = crate::rt_knobs::apply(&spec.knobs);
@@ -433,7 +382,7 @@ pub fn run_realtime(
         .join()
         .map_err(|_| SessionError::Thread("the predictor thread panicked".into()))?;
     drop(h);
-    logger.finish()?;
+    shell.finish()?;
     if predictions_dropped > 0 {
         eprintln!(
             "warning: {predictions_dropped} ticks could not be handed to the logger/predictor"
@@ -452,141 +401,75 @@ pub fn run_realtime(
     ))
 }
 
-/// The live side of one tick, on the consumer thread: the operator's status at 32 Hz (and on
-/// every event), events as text, and any operator request handed to the loop.
-fn serve_live(
-    live: &LiveServer,
-    status: &crate::live::LiveStatus,
-    item: &LoopItem,
-    segments: &[gustrig_rig::control::plan::Segment],
-    pending: &AtomicU8,
-) {
+/// The tick's log records: its frames, record and events, as one batch for the logger.
+fn log_batch(item: &LoopItem) -> Vec<(Topic, u64, Vec<u8>)> {
     let rec = &item.rec;
-    if rec.tick.is_multiple_of(8) || item.event.is_some() {
-        live.publish_status(status);
+    let mut batch = Vec::with_capacity(12);
+    for (t, f) in &item.rx {
+        if let Some(f) = f {
+            // log_time is the tick that consumed the frame (replay feeds it to that tick);
+            // the payload keeps the arrival time.
+            batch.push((Topic::CanRx, rec.time_ns, frame_json(*t, f)));
+        }
+    }
+    for f in item.tx.iter().flatten() {
+        batch.push((Topic::CanTx, item.now_ns, frame_json(item.now_ns, f)));
+    }
+    if let Ok(d) = serde_json::to_vec(rec) {
+        batch.push((Topic::Tick, rec.time_ns, d));
+    }
+    if item.overrun {
+        batch.push((Topic::Event, rec.time_ns, overrun_json(rec.tick)));
+    }
+    if item.operator != OperatorCommand::None {
+        batch.push((
+            Topic::Event,
+            rec.time_ns,
+            operator_json(rec.tick, item.operator),
+        ));
+    }
+    for e in item.bus_events.iter().flatten() {
+        batch.push((Topic::Event, rec.time_ns, bus_event_json(rec.tick, *e)));
     }
     if let Some(e) = item.event {
         let text = match e {
+            Event::Tripped { trip: t } => Some(t.describe()),
+            _ => None,
+        };
+        if let Ok(d) = event_json(rec.tick, &e, text.as_deref()) {
+            batch.push((Topic::Event, rec.time_ns, d));
+        }
+    }
+    batch
+}
+
+/// What the operator hears of one tick: its controller event and any operator command.
+fn shell_events(
+    item: &LoopItem,
+    segments: &[gustrig_rig::control::plan::Segment],
+) -> impl Iterator<Item = ShellEvent> {
+    let tick = item.rec.tick;
+    let event = item.event.map(|e| {
+        let mut prompt = None;
+        let text = match e {
             Event::Tripped { trip } => format!("TRIP: {}", trip.describe()),
             Event::PromptWaiting { segment } => {
-                let prompt = segments
+                let p = segments
                     .get(segment as usize)
                     .and_then(|s| s.prompt.clone())
                     .unwrap_or_default();
-                eprintln!(
-                    "PROMPT (point {}): {prompt} -- press Enter here, or `gustrig monitor --send resume`",
-                    segment + 1
-                );
-                format!("PROMPT: {prompt}")
+                let text = format!("PROMPT: {p}");
+                prompt = Some((segment, p));
+                text
             }
             other => format!("{other:?}"),
         };
-        live.publish_event(rec.tick, &text);
-    }
-    if item.operator != OperatorCommand::None {
-        live.publish_event(rec.tick, &format!("operator: {:?}", item.operator));
-    }
-    let state = format!("{:?}", rec.state);
-    if let Some(cmd) = live.poll_request(&state)
-        && let Some(code) = command_code(cmd)
-    {
-        pending.store(code, Ordering::Relaxed);
-        live.publish_event(rec.tick, &format!("monitor requested {cmd:?}"));
-    }
-}
-
-/// candump capture of the bus beside the MCAP log, written on the consumer thread. Stamps are
-/// wall-clock (as candump's): the run's start plus the loop's monotonic time of the tick.
-struct Capture {
-    path: std::path::PathBuf,
-    out: std::io::BufWriter<std::fs::File>,
-    epoch_ns: u64,
-    error: Option<std::io::Error>,
-}
-
-impl Capture {
-    fn create(path: &Path) -> Result<Self, SessionError> {
-        let file = std::fs::File::create(path).map_err(|e| SessionError::PreArm {
-            path: path.display().to_string(),
-            what: format!("the candump capture cannot be created: {e}"),
-        })?;
-        let epoch_ns = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_nanos() as u64);
-        Ok(Self {
-            path: path.to_path_buf(),
-            out: std::io::BufWriter::new(file),
-            epoch_ns,
-            error: None,
-        })
-    }
-
-    fn write(&mut self, item: &LoopItem, iface: &str) {
-        if self.error.is_some() {
-            return;
-        }
-        // Received frames carry the sender's stamp (another process's clock on the iceoryx2
-        // bus); the capture stamps them with the tick that took them, on our clock.
-        let rx = item
-            .rx
-            .iter()
-            .filter_map(|(_, f)| f.map(|f| (item.now_ns, f)));
-        let tx = item.tx.iter().flatten().map(|f| (item.now_ns, *f));
-        for (t, frame) in rx.chain(tx) {
-            let record = gustrig_rig::can::candump::LogRecord {
-                timestamp_ns: self.epoch_ns + t,
-                iface: iface.to_owned(),
-                frame,
-            };
-            if let Err(e) = gustrig_rig::can::candump::write_record(&mut self.out, &record) {
-                self.error = Some(e);
-                return;
-            }
-        }
-    }
-
-    fn finish(mut self) {
-        use std::io::Write;
-        let flushed = self.out.flush();
-        if let Some(e) = self.error.or(flushed.err()) {
-            eprintln!(
-                "warning: candump capture {} incomplete: {e}",
-                self.path.display()
-            );
-        }
-    }
-}
-
-/// The operator's progress line on stderr: at each new point and every 10 s of rig time.
-#[derive(Debug, Default)]
-struct Progress {
-    segment: Option<(u32, String)>,
-    last_tick: u64,
-}
-
-impl Progress {
-    fn show(&mut self, s: &crate::live::LiveStatus) {
-        let state = crate::live::text_of(&s.state);
-        if !matches!(state.as_str(), "Running" | "Holding") {
-            return;
-        }
-        let key = (s.segment, crate::live::text_of(&s.label));
-        let new_point = self.segment.as_ref() != Some(&key);
-        if !new_point && s.tick < self.last_tick + 2560 {
-            return;
-        }
-        self.last_tick = s.tick;
-        let eta = s.eta_s.max(0.0);
-        eprintln!(
-            "[{:7.1} s] point {}/{} {}: {:4.1} % of the plan, ETA {}:{:02}",
-            s.time_ns as f64 * 1e-9,
-            s.segment + 1,
-            s.segments,
-            key.1,
-            100.0 * s.progress,
-            (eta / 60.0) as u64,
-            (eta % 60.0) as u64
-        );
-        self.segment = Some(key);
-    }
+        ShellEvent { tick, text, prompt }
+    });
+    let operator = (item.operator != OperatorCommand::None).then(|| ShellEvent {
+        tick,
+        text: format!("operator: {:?}", item.operator),
+        prompt: None,
+    });
+    event.into_iter().chain(operator)
 }

@@ -1,11 +1,18 @@
-//! The logger thread: owns the `SessionWriter`, fed by a bounded queue. The real-time side
-//! never blocks on it: a full queue drops the item and counts it (and a drop is a logger
-//! failure for the supervisor). The virtual clock may wait instead, so CI loses nothing.
+//! The logger: owns the `SessionWriter`, fed by a bounded queue. The real-time side never
+//! blocks on it: a full queue drops the item and counts it (and a drop is a logger failure
+//! for the supervisor). The virtual clock may wait instead, so CI loses nothing.
+//!
+//! One queue, two consumers: a thread of its own ([`Logger::spawn`], for the virtual clock
+//! and tools), or a task on the real-clock run's tokio shell ([`Logger::task`]). Senders are
+//! the same either way and never need a runtime: `try_send` works from any thread.
 
+use std::future::Future;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
+
+use tokio::sync::mpsc::error::TrySendError;
+use tokio::sync::mpsc::{Receiver, Sender, channel};
 
 use crate::schema::Topic;
 use crate::writer::{SessionWriter, TelemetryError};
@@ -35,7 +42,7 @@ pub enum LogItem {
 
 #[derive(Debug, Clone)]
 pub struct LoggerHandle {
-    tx: SyncSender<LogItem>,
+    tx: Sender<LogItem>,
     dropped: Arc<AtomicU64>,
     failed: Arc<AtomicBool>,
 }
@@ -45,16 +52,16 @@ impl LoggerHandle {
     pub fn try_log(&self, item: LogItem) -> bool {
         match self.tx.try_send(item) {
             Ok(()) => true,
-            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+            Err(TrySendError::Full(_)) | Err(TrySendError::Closed(_)) => {
                 self.dropped.fetch_add(1, Ordering::Relaxed);
                 false
             }
         }
     }
 
-    /// Waits for room (virtual clock only).
+    /// Waits for room (virtual clock only; never from inside an async task).
     pub fn log_blocking(&self, item: LogItem) -> bool {
-        if self.tx.send(item).is_err() {
+        if self.tx.blocking_send(item).is_err() {
             self.dropped.fetch_add(1, Ordering::Relaxed);
             return false;
         }
@@ -74,29 +81,62 @@ impl LoggerHandle {
 #[derive(Debug)]
 pub struct Logger {
     handle: LoggerHandle,
-    thread: JoinHandle<Result<std::collections::BTreeMap<Topic, u64>, TelemetryError>>,
+    thread: JoinHandle<Result<Counts, TelemetryError>>,
+}
+
+type Counts = std::collections::BTreeMap<Topic, u64>;
+
+fn queue(capacity: usize) -> (LoggerHandle, Receiver<LogItem>) {
+    let (tx, rx) = channel(capacity.max(1));
+    let handle = LoggerHandle {
+        tx,
+        dropped: Arc::new(AtomicU64::new(0)),
+        failed: Arc::new(AtomicBool::new(false)),
+    };
+    (handle, rx)
 }
 
 impl Logger {
+    /// The logger on a thread of its own.
     pub fn spawn(writer: SessionWriter, capacity: usize) -> Result<Self, TelemetryError> {
-        let (tx, rx) = sync_channel(capacity.max(1));
-        let failed = Arc::new(AtomicBool::new(false));
-        let f2 = failed.clone();
+        let (handle, mut rx) = queue(capacity);
+        let failed = handle.failed.clone();
         let thread = std::thread::Builder::new()
             .name("gustrig-logger".into())
-            .spawn(move || run(writer, rx, f2))
+            .spawn(move || {
+                let mut sink = Sink::new(writer, failed);
+                while let Some(item) = rx.blocking_recv() {
+                    sink.take(item);
+                }
+                sink.finish()
+            })
             .map_err(|source| TelemetryError::Io {
                 path: "logger thread".into(),
                 source,
             })?;
-        Ok(Self {
-            handle: LoggerHandle {
-                tx,
-                dropped: Arc::new(AtomicU64::new(0)),
-                failed,
-            },
-            thread,
-        })
+        Ok(Self { handle, thread })
+    }
+
+    /// The logger as a task for an async shell: the future ends, with `finish()`'s result,
+    /// once every handle is dropped. Chunk compression runs in the task, so a shell that
+    /// must stay responsive gives it a runtime of its own or accepts millisecond pauses.
+    pub fn task(
+        writer: SessionWriter,
+        capacity: usize,
+    ) -> (
+        LoggerHandle,
+        impl Future<Output = Result<Counts, TelemetryError>>,
+    ) {
+        let (handle, mut rx) = queue(capacity);
+        let failed = handle.failed.clone();
+        let fut = async move {
+            let mut sink = Sink::new(writer, failed);
+            while let Some(item) = rx.recv().await {
+                sink.take(item);
+            }
+            sink.finish()
+        };
+        (handle, fut)
     }
 
     pub fn handle(&self) -> LoggerHandle {
@@ -104,7 +144,7 @@ impl Logger {
     }
 
     /// Closes the queue, waits for the thread and surfaces `finish()`'s result.
-    pub fn finish(self) -> Result<std::collections::BTreeMap<Topic, u64>, TelemetryError> {
+    pub fn finish(self) -> Result<Counts, TelemetryError> {
         let Logger { handle, thread } = self;
         drop(handle);
         thread.join().unwrap_or_else(|_| {
@@ -116,16 +156,28 @@ impl Logger {
     }
 }
 
-fn run(
-    mut w: SessionWriter,
-    rx: Receiver<LogItem>,
+/// The writer and the first error it reported; after an error the rest is discarded (the
+/// writer refuses further writes) and `finish` returns that error.
+struct Sink {
+    w: SessionWriter,
     failed: Arc<AtomicBool>,
-) -> Result<std::collections::BTreeMap<Topic, u64>, TelemetryError> {
-    let mut first_error = None;
-    for item in rx {
-        if first_error.is_some() {
-            continue;
+    first_error: Option<TelemetryError>,
+}
+
+impl Sink {
+    fn new(w: SessionWriter, failed: Arc<AtomicBool>) -> Self {
+        Self {
+            w,
+            failed,
+            first_error: None,
         }
+    }
+
+    fn take(&mut self, item: LogItem) {
+        if self.first_error.is_some() {
+            return;
+        }
+        let w = &mut self.w;
         let r = match item {
             LogItem::Message {
                 topic,
@@ -143,12 +195,15 @@ fn run(
                 .try_for_each(|(topic, t, data)| w.write(topic, t, &data)),
         };
         if let Err(e) = r {
-            failed.store(true, Ordering::Relaxed);
-            first_error = Some(e);
+            self.failed.store(true, Ordering::Relaxed);
+            self.first_error = Some(e);
         }
     }
-    if let Some(e) = first_error {
-        return Err(e);
+
+    fn finish(self) -> Result<Counts, TelemetryError> {
+        match self.first_error {
+            Some(e) => Err(e),
+            None => self.w.finish(),
+        }
     }
-    w.finish()
 }
