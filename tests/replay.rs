@@ -175,7 +175,8 @@ fn verify_compares_predictions_bitwise_only_under_the_same_model_numerics() {
         |m| {
             m.insert(key.into(), "gustrig-model numerics 0 (test)".into());
         },
-        |topic, v| topic == "/predictor/prediction" && nudge(v, "predicted", Some(tip), 1e-9),
+        // Well above the f32 step the log stores predictions at (1e-6 near 8 m/s²).
+        |topic, v| topic == "/predictor/prediction" && nudge(v, "predicted", Some(tip), 1e-3),
     );
     let o = gustrig(&["replay", other.to_str().expect("utf8"), "--verify"]);
     let out = String::from_utf8_lossy(&o.stdout);
@@ -202,7 +203,7 @@ fn verify_compares_predictions_bitwise_only_under_the_same_model_numerics() {
             .unwrap_or_else(|| panic!("no number in {}", line(name)))
     };
     let d = largest("tip_flap_accel_mps2");
-    assert!((d - 1e-9).abs() < 1e-12, "tip difference {d}: {out}");
+    assert!((d - 1e-3).abs() < 2e-6, "tip difference {d}: {out}");
     // The other channels were left alone: the same numerics really reproduce them exactly.
     for name in [
         "root_displacement_m",

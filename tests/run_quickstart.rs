@@ -50,14 +50,11 @@ fn quickstart_completes_and_logs_every_channel() {
     // One TickRecord and one prediction per 256 Hz tick, one SYNC and one command sent per tick.
     assert!(ticks > 256 * 35, "{ticks} ticks");
     assert_eq!(count("/predictor/prediction"), ticks);
-    let tx = count("/can/tx");
+    // Schema v2: one message per tick and direction holds that tick's frames. The controller
+    // sends a SYNC every tick; every tick after start-up receives the nodes' answers.
+    assert_eq!(count("/can/tx"), ticks);
     assert!(
-        tx >= 2 * ticks && tx <= 3 * ticks,
-        "{tx} tx frames for {ticks} ticks"
-    );
-    // DAQ A + B and drive status per SYNC at least.
-    assert!(
-        count("/can/rx") >= 3 * (ticks - 256),
+        count("/can/rx") >= ticks - 256 && count("/can/rx") <= ticks,
         "rx {}",
         count("/can/rx")
     );
@@ -72,7 +69,7 @@ fn quickstart_completes_and_logs_every_channel() {
     for a in ["rig.toml", "plan.toml", "gustrig.dbc"] {
         assert!(att.contains(&a), "{att:?}");
     }
-    assert_eq!(v["metadata"]["session_schema_version"], "1");
+    assert_eq!(v["metadata"]["session_schema_version"], "2");
     // Time range: ticks span the run at 3.906 ms.
     let tick_ch = v["channels"]
         .as_array()

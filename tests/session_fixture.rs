@@ -208,4 +208,36 @@ fn replay_of_the_fixture_resimulates_the_controller() {
         "replay --verify",
     );
     assert!(out.contains("ticks and predictions identical"), "{out}");
+    // ... and it is a schema-v2 file: the v1 per-frame messages regrouped per tick, every
+    // frame kept.
+    let info: serde_json::Value = serde_json::from_str(&must_succeed(
+        &gustrig(&["mcap", "info", s(&new), "--json"]),
+        "mcap info",
+    ))
+    .expect("info json");
+    assert_eq!(info["metadata"]["session_schema_version"], "2", "{info}");
+    let topic = |t: &str| {
+        info["channels"]
+            .as_array()
+            .and_then(|c| c.iter().find(|c| c["topic"] == t))
+            .cloned()
+            .unwrap_or_else(|| panic!("no {t}: {info}"))
+    };
+    assert_eq!(topic("/can/rx")["schema"], "gustrig.CanFrames");
+    assert!(topic("/can/tx")["messages"].as_u64() <= Some(644), "{info}");
+    let frames = |path: &std::path::Path, t: &str| -> usize {
+        let m = gustrig_telemetry::read_messages(path).expect("readable");
+        m.topic(t)
+            .iter()
+            .map(|(_, d)| {
+                gustrig_session::log_records::decode_can(d)
+                    .expect("frames")
+                    .len()
+            })
+            .sum()
+    };
+    for (t, n) in [("/can/rx", 2044), ("/can/tx", 1342)] {
+        assert_eq!(frames(&fixture(), t), n, "{t} in the fixture");
+        assert_eq!(frames(&new, t), n, "{t} regrouped");
+    }
 }

@@ -17,7 +17,10 @@ use gustrig_rig::BusEvent;
 use gustrig_rig::control::{
     ControlLimits, Controller, OperatorCommand, TICK_NS, TestPlan, TickInputs,
 };
-use gustrig_telemetry::{SessionInfo, SessionWriter, Topic, read_messages};
+use gustrig_session::log_records::{
+    can_frames_json, decode_can, prediction_json, schema_version_of,
+};
+use gustrig_telemetry::{SESSION_SCHEMA_VERSION, SessionInfo, SessionWriter, Topic, read_messages};
 use serde_json::Value;
 
 use crate::exit::{CmdResult, Failure, bad_input, runtime};
@@ -46,14 +49,6 @@ fn attachment<'a>(atts: &'a [(String, Vec<u8>)], name: &str) -> Option<&'a [u8]>
         .map(|(_, d)| d.as_slice())
 }
 
-/// The fields replay needs of a logged frame; serde skips the rest without building values.
-#[derive(Debug, serde::Deserialize)]
-struct LoggedFrame<'a> {
-    id: u64,
-    #[serde(borrow)]
-    data: std::borrow::Cow<'a, str>,
-}
-
 /// The tick a logged message belongs to.
 #[derive(Debug, serde::Deserialize)]
 struct TickOf {
@@ -64,19 +59,6 @@ struct TickOf {
 #[derive(Debug, serde::Deserialize)]
 struct LoggedPredicted {
     predicted: Vec<f64>,
-}
-
-fn parse_frame(v: &LoggedFrame<'_>) -> Option<RawFrame> {
-    let id = u16::try_from(v.id).ok()?;
-    let hex: &str = &v.data;
-    if !hex.len().is_multiple_of(2) || hex.len() > 16 {
-        return None;
-    }
-    let bytes: Option<Vec<u8>> = (0..hex.len())
-        .step_by(2)
-        .map(|i| u8::from_str_radix(hex.get(i..i + 2)?, 16).ok())
-        .collect();
-    RawFrame::new(id, &bytes?).ok()
 }
 
 fn bus_event(name: &str) -> Option<BusEvent> {
@@ -136,18 +118,26 @@ pub fn run(a: ReplayArgs) -> CmdResult {
     // Inputs per tick, from the log.
     let ticks = s.topic(Topic::Tick.name());
     let mut rx: BTreeMap<u64, Vec<RawFrame>> = BTreeMap::new();
-    for (t, data) in s.topic(Topic::CanRx.name()) {
-        let v: LoggedFrame<'_> =
-            serde_json::from_slice(data).map_err(|e| bad_input(anyhow!("{name}: /can/rx: {e}")))?;
-        let f = parse_frame(&v).ok_or_else(|| {
-            bad_input(anyhow!(
-                "{name}: /can/rx at {t} ns: bad frame {}",
-                String::from_utf8_lossy(data)
-            ))
-        })?;
-        // A frame delivered at time t was drained by the first tick at or after t.
-        rx.entry(t.div_ceil(TICK_NS)).or_default().push(f);
+    let frames_of = |topic: Topic| {
+        let mut by_tick: BTreeMap<u64, Vec<(u64, RawFrame)>> = BTreeMap::new();
+        for (t, data) in s.topic(topic.name()) {
+            let frames = decode_can(data)
+                .map_err(|e| bad_input(anyhow!("{name}: {} at {t} ns: {e}", topic.name())))?;
+            // Logged at the tick that took them (v2), or at arrival (v1): a frame delivered
+            // at time t was drained by the first tick at or after t.
+            by_tick
+                .entry(t.div_ceil(TICK_NS))
+                .or_default()
+                .extend(frames);
+        }
+        Ok::<_, Failure>(by_tick)
+    };
+    let rx_logged = frames_of(Topic::CanRx)?;
+    let tx_logged = frames_of(Topic::CanTx)?;
+    for (k, frames) in &rx_logged {
+        rx.insert(*k, frames.iter().map(|(_, f)| *f).collect());
     }
+    let logged_version = schema_version_of(&s.metadata);
     let mut ops: BTreeMap<u64, OperatorCommand> = BTreeMap::new();
     let mut overruns: std::collections::BTreeSet<u64> = std::collections::BTreeSet::new();
     let mut bus_events: BTreeMap<u64, Vec<BusEvent>> = BTreeMap::new();
@@ -205,7 +195,14 @@ pub fn run(a: ReplayArgs) -> CmdResult {
                 w.attach("rig-override.toml", "application/toml", &text)
                     .map_err(runtime)?;
             }
-            for topic in [Topic::CanRx, Topic::CanTx, Topic::Event, Topic::PointResult] {
+            // In this build's schema: a v1 session's frames are regrouped per tick.
+            for (topic, logged) in [(Topic::CanRx, &rx_logged), (Topic::CanTx, &tx_logged)] {
+                for (k, frames) in logged {
+                    let data = can_frames_json(frames.iter().map(|(t, f)| (*t, f)));
+                    w.write(topic, k * TICK_NS, &data).map_err(runtime)?;
+                }
+            }
+            for topic in [Topic::Event, Topic::PointResult] {
                 for (t, d) in s.topic(topic.name()) {
                     w.write(topic, *t, d).map_err(runtime)?;
                 }
@@ -226,6 +223,7 @@ pub fn run(a: ReplayArgs) -> CmdResult {
             verify: a.verify,
             check: &check,
             logged_pred: &logged_pred,
+            logged_version,
         };
         let handle = scope.spawn(move || stage.run(job_rx, predictor, writer));
         let mut result = Ok(());
@@ -351,6 +349,7 @@ struct PredictionStage<'a> {
     verify: bool,
     check: &'a PredictionCheck,
     logged_pred: &'a BTreeMap<u64, &'a Vec<u8>>,
+    logged_version: u32,
 }
 
 impl PredictionStage<'_> {
@@ -361,7 +360,7 @@ impl PredictionStage<'_> {
         mut writer: Option<SessionWriter>,
     ) -> Result<PredictionTotals, Failure> {
         let mut totals = PredictionTotals {
-            diff: PredictionDiff::default(),
+            diff: PredictionDiff::for_schema(self.logged_version),
             rms: BTreeMap::new(),
             n_rec: BTreeMap::new(),
         };
@@ -373,7 +372,8 @@ impl PredictionStage<'_> {
         } in jobs.into_iter().flatten()
         {
             let pred = predictor.on_tick(&rec).map_err(runtime)?;
-            let pred_json = serde_json::to_vec(&pred).map_err(runtime)?;
+            // Compared in the logged session's encoding, written in this build's.
+            let pred_json = prediction_json(&pred, self.logged_version).map_err(runtime)?;
             let logged_p = self.logged_pred.get(&k).copied();
             if self.verify {
                 if let (PredictionCheck::Closeness(_), Some(p)) = (self.check, logged_p) {
@@ -406,7 +406,8 @@ impl PredictionStage<'_> {
             }
             if let Some(w) = writer.as_mut() {
                 w.write(Topic::Tick, t, &rec_json).map_err(runtime)?;
-                w.write(Topic::Prediction, t, &pred_json).map_err(runtime)?;
+                let data = prediction_json(&pred, SESSION_SCHEMA_VERSION).map_err(runtime)?;
+                w.write(Topic::Prediction, t, &data).map_err(runtime)?;
             }
         }
         if let Some(w) = writer {

@@ -35,9 +35,11 @@ pub fn prediction_check(metadata: &BTreeMap<String, String>) -> PredictionCheck 
 }
 
 /// Largest |logged - replayed| prediction per channel, beside the largest |logged| value
-/// for scale.
+/// for scale. Compared at the precision the session stored (f32 from schema v2), so that
+/// storage rounding is not reported as a model difference.
 #[derive(Debug, Clone, Default)]
 pub struct PredictionDiff {
+    stored_f32: bool,
     max_diff: [f64; PREDICTED_CHANNELS],
     max_logged: [f64; PREDICTED_CHANNELS],
     compared: u64,
@@ -46,6 +48,13 @@ pub struct PredictionDiff {
 }
 
 impl PredictionDiff {
+    pub fn for_schema(version: u32) -> Self {
+        Self {
+            stored_f32: version > gustrig_session::log_records::FIRST_SCHEMA_VERSION,
+            ..Self::default()
+        }
+    }
+
     pub fn add(&mut self, logged: &[u8], replayed: &Prediction) {
         let values: Option<Vec<f64>> = serde_json::from_slice::<Value>(logged).ok().and_then(|v| {
             v.get("predicted")?
@@ -60,6 +69,11 @@ impl PredictionDiff {
         };
         self.compared += 1;
         for (c, (&old, &new)) in values.iter().zip(&replayed.predicted).enumerate() {
+            let (old, new) = if self.stored_f32 {
+                (f64::from(old as f32), f64::from(new as f32))
+            } else {
+                (old, new)
+            };
             // Identical bits count as no difference even for infinities.
             let d = if old.to_bits() == new.to_bits() {
                 0.0

@@ -18,16 +18,17 @@ use gustrig_rig::control::{
     ControlLimits, Controller, Event, OperatorCommand, SupervisorState, TICK_NS, TestPlan,
     TickInputs, TickRecord,
 };
-use gustrig_telemetry::{LogItem, SessionInfo, SessionWriter, Topic};
+use gustrig_telemetry::{LogItem, SESSION_SCHEMA_VERSION, SessionInfo, SessionWriter, Topic};
 
 use crate::error::SessionError;
 use crate::event_log::{bus_event_json, event_json, operator_json, overrun_json};
 use crate::live::command_of;
 use crate::live_tracker::LiveTracker;
+use crate::log_records::{can_frames_json, prediction_json};
 use crate::results::Results;
 use crate::rt_knobs::{KnobReport, KnobRequest};
 use crate::shell::{Shell, ShellEvent, ShellSpec};
-use crate::virtual_runner::{Outcome, attach_session_files, frame_json, predictor_for};
+use crate::virtual_runner::{Outcome, attach_session_files, predictor_for};
 
 #[derive(Debug)]
 pub struct RealtimeSpec<'a> {
@@ -220,7 +221,7 @@ pub fn run_realtime(
                 let Some(pred) = pred else {
                     continue;
                 };
-                if let Ok(data) = serde_json::to_vec(&pred) {
+                if let Ok(data) = prediction_json(&pred, SESSION_SCHEMA_VERSION) {
                     feed.log.try_log(LogItem::Message {
                         topic: Topic::Prediction,
                         log_time_ns: rec.time_ns,
@@ -405,15 +406,18 @@ pub fn run_realtime(
 fn log_batch(item: &LoopItem) -> Vec<(Topic, u64, Vec<u8>)> {
     let rec = &item.rec;
     let mut batch = Vec::with_capacity(12);
-    for (t, f) in &item.rx {
-        if let Some(f) = f {
-            // log_time is the tick that consumed the frame (replay feeds it to that tick);
-            // the payload keeps the arrival time.
-            batch.push((Topic::CanRx, rec.time_ns, frame_json(*t, f)));
-        }
+    // log_time is the tick that consumed the frames (replay feeds them to that tick); the
+    // payload keeps each frame's arrival time.
+    if item.rx.iter().any(|(_, f)| f.is_some()) {
+        let rx = item
+            .rx
+            .iter()
+            .filter_map(|(t, f)| f.as_ref().map(|f| (*t, f)));
+        batch.push((Topic::CanRx, rec.time_ns, can_frames_json(rx)));
     }
-    for f in item.tx.iter().flatten() {
-        batch.push((Topic::CanTx, item.now_ns, frame_json(item.now_ns, f)));
+    if item.tx.iter().any(Option::is_some) {
+        let tx = item.tx.iter().flatten().map(|f| (item.now_ns, f));
+        batch.push((Topic::CanTx, item.now_ns, can_frames_json(tx)));
     }
     if let Ok(d) = serde_json::to_vec(rec) {
         batch.push((Topic::Tick, rec.time_ns, d));

@@ -17,10 +17,13 @@ use gustrig_rig::control::{
 };
 use gustrig_rig::predictor::Predictor;
 use gustrig_simrig::{FaultSchedule, SimOptions, VirtualRig};
-use gustrig_telemetry::{LogItem, Logger, LoggerHandle, SessionInfo, SessionWriter, Topic};
+use gustrig_telemetry::{
+    LogItem, Logger, LoggerHandle, SESSION_SCHEMA_VERSION, SessionInfo, SessionWriter, Topic,
+};
 
 use crate::error::SessionError;
 use crate::event_log::{bus_event_json, event_json, operator_json, overrun_json};
+use crate::log_records::{can_frames_json, prediction_json};
 use crate::results::Results;
 
 #[derive(Debug)]
@@ -93,16 +96,6 @@ pub(crate) fn attach_session_files(h: &LoggerHandle, rig_text: Vec<u8>, plan_tex
             data,
         });
     }
-}
-
-pub(crate) fn frame_json(time_ns: u64, f: &RawFrame) -> Vec<u8> {
-    let hex: String = f.data().iter().map(|b| format!("{b:02X}")).collect();
-    format!(
-        "{{\"time_ns\":{time_ns},\"id\":{},\"dlc\":{},\"data\":\"{hex}\"}}",
-        f.id(),
-        f.len()
-    )
-    .into_bytes()
 }
 
 /// Messages of the current tick, sent to the logger as one batch.
@@ -201,6 +194,7 @@ pub fn run_virtual(
     let stage = PredictorStage::spawn(predictor_for(cfg, plan)?, h.clone())?;
     let mut stage_ticks: Vec<StageTick> = Vec::with_capacity(8);
     let mut frames: Vec<RawFrame> = Vec::with_capacity(256);
+    let mut arrivals: Vec<u64> = Vec::with_capacity(256);
     let mut events = Vec::with_capacity(16);
     let mut tunnel_setpoint = start_u;
     let mut prompt_since: Option<u64> = None;
@@ -216,14 +210,14 @@ pub fn run_virtual(
         rig.advance_to(now)?;
         bus.advance_to(now);
         frames.clear();
+        arrivals.clear();
         while let Some(f) = port.try_recv()? {
-            log(
-                &mut batch,
-                Topic::CanRx,
-                f.timestamp_ns,
-                frame_json(f.timestamp_ns, &f.frame),
-            );
+            arrivals.push(f.timestamp_ns);
             frames.push(f.frame);
+        }
+        if !frames.is_empty() {
+            let rx = arrivals.iter().copied().zip(&frames);
+            log(&mut batch, Topic::CanRx, now, can_frames_json(rx));
         }
         events.clear();
         while let Some(e) = port.poll_events() {
@@ -268,7 +262,10 @@ pub fn run_virtual(
         });
         for f in outputs.tx.iter().flatten() {
             port.send(f)?;
-            log(&mut batch, Topic::CanTx, now, frame_json(now, f));
+        }
+        if outputs.tx.iter().any(Option::is_some) {
+            let tx = outputs.tx.iter().flatten().map(|f| (now, f));
+            log(&mut batch, Topic::CanTx, now, can_frames_json(tx));
         }
         let rec = outputs.record;
         if rec.phase == Phase::WaitAirspeed
@@ -373,12 +370,8 @@ impl PredictorStage {
                     for t in ticks {
                         let pred = predictor.on_tick(&t.rec)?;
                         let now = t.rec.time_ns;
-                        log(
-                            &mut batch,
-                            Topic::Prediction,
-                            now,
-                            serde_json::to_vec(&pred)?,
-                        );
+                        let data = prediction_json(&pred, SESSION_SCHEMA_VERSION)?;
+                        log(&mut batch, Topic::Prediction, now, data);
                         results.on_tick(&t.rec, Some(&pred));
                         if let Some((segment, label)) = t.finished
                             && let Some(r) = results.finish_segment(segment, &label)

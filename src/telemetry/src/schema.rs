@@ -1,7 +1,9 @@
 //! The session's channels and their JSON schemas.
 
 /// Bumped whenever a channel's payload changes incompatibly; readers accept all earlier ones.
-pub const SESSION_SCHEMA_VERSION: u32 = 1;
+/// 2: one `/can/rx` and one `/can/tx` message per tick (v1: one per frame), predictions at
+/// f32 precision.
+pub const SESSION_SCHEMA_VERSION: u32 = 2;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Topic {
@@ -36,7 +38,7 @@ impl Topic {
 
     pub fn schema_name(self) -> &'static str {
         match self {
-            Topic::CanRx | Topic::CanTx => "gustrig.CanFrame",
+            Topic::CanRx | Topic::CanTx => "gustrig.CanFrames",
             Topic::Tick => "gustrig.TickRecord",
             Topic::Prediction => "gustrig.Prediction",
             Topic::Event => "gustrig.Event",
@@ -47,13 +49,13 @@ impl Topic {
     pub fn schema(self) -> &'static str {
         match self {
             Topic::CanRx | Topic::CanTx => {
-                r#"{"type":"object","properties":{"time_ns":{"type":"integer"},"id":{"type":"integer"},"dlc":{"type":"integer"},"data":{"type":"string","description":"hex bytes"}},"required":["time_ns","id","dlc","data"]}"#
+                r#"{"type":"object","description":"the frames one control tick received or sent","properties":{"frames":{"type":"array","items":{"type":"object","properties":{"time_ns":{"type":"integer","description":"arrival (rx) or send (tx) time"},"id":{"type":"integer"},"dlc":{"type":"integer"},"data":{"type":"string","description":"hex bytes"}},"required":["time_ns","id","dlc","data"]}}},"required":["frames"]}"#
             }
             Topic::Tick => {
                 r#"{"type":"object","description":"one control tick (256 Hz); values in SI units, see channel names","properties":{"tick":{"type":"integer"},"time_ns":{"type":"integer"},"state":{"type":"string"},"phase":{"type":"string"},"segment":{"type":"integer"},"recording":{"type":"boolean"},"values":{"type":"array","items":{"type":"number"}},"airspeed_mps":{"type":"number"},"drive_speed_rev_per_s":{"type":"number"},"cylinder_angle_rad":{"type":"number"},"cmd_speed_rev_per_s":{"type":"number"}}}"#
             }
             Topic::Prediction => {
-                r#"{"type":"object","properties":{"tick":{"type":"integer"},"late":{"type":"boolean"},"predicted":{"type":"array","items":{"type":"number"}},"residual":{"type":"array","items":{"type":"number"}},"gust_angle_rad":{"type":"number"}}}"#
+                r#"{"type":"object","description":"the predictor's values for one tick (SI units, f32 precision), residual = measured - predicted","properties":{"tick":{"type":"integer"},"late":{"type":"boolean"},"predicted":{"type":"array","items":{"type":"number"}},"residual":{"type":"array","items":{"type":"number"}},"gust_angle_rad":{"type":"number"}}}"#
             }
             Topic::Event => {
                 r#"{"type":"object","properties":{"tick":{"type":"integer"},"event":{"type":"string"},"text":{"type":"string"}}}"#
