@@ -133,7 +133,11 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         Ok::<_, Failure>(by_tick)
     };
     let rx_logged = frames_of(Topic::CanRx)?;
-    let tx_logged = frames_of(Topic::CanTx)?;
+    // The sent frames are outputs: read only to be rewritten.
+    let tx_logged = match a.out {
+        Some(_) => frames_of(Topic::CanTx)?,
+        None => BTreeMap::new(),
+    };
     for (k, frames) in &rx_logged {
         rx.insert(*k, frames.iter().map(|(_, f)| *f).collect());
     }

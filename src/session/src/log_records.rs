@@ -63,27 +63,24 @@ struct FrameRecord<'a> {
     data: std::borrow::Cow<'a, str>,
 }
 
+/// Schema v2: a tick's frames.
 #[derive(Debug, serde::Deserialize)]
-#[serde(untagged)]
-enum CanRecord<'a> {
-    /// Schema v2: a tick's frames.
-    Batch {
-        #[serde(borrow)]
-        frames: Vec<FrameRecord<'a>>,
-    },
-    /// Schema v1: one frame per message.
+struct Batch<'a> {
     #[serde(borrow)]
-    One(FrameRecord<'a>),
+    frames: Vec<FrameRecord<'a>>,
 }
 
 /// The frames of a `/can/rx` or `/can/tx` message of any schema version, each with its
 /// arrival time in ns.
 pub fn decode_can(payload: &[u8]) -> Result<Vec<(u64, RawFrame)>, RecordError> {
-    let rec: CanRecord<'_> =
-        serde_json::from_slice(payload).map_err(|e| RecordError::Json(e.to_string()))?;
-    let frames = match rec {
-        CanRecord::Batch { frames } => frames,
-        CanRecord::One(f) => vec![f],
+    // Tried in turn rather than as an untagged enum, which would buffer every message
+    // into an intermediate tree first (replay reads some 300 000 of them per 10 minutes).
+    let frames = match serde_json::from_slice::<Batch<'_>>(payload) {
+        Ok(b) => b.frames,
+        Err(v2) => match serde_json::from_slice::<FrameRecord<'_>>(payload) {
+            Ok(one) => vec![one],
+            Err(_) => return Err(RecordError::Json(v2.to_string())),
+        },
     };
     frames
         .iter()
