@@ -229,11 +229,7 @@ fn replay_of_the_fixture_resimulates_the_controller() {
         let m = gustrig_telemetry::read_messages(path).expect("readable");
         m.topic(t)
             .iter()
-            .map(|(_, d)| {
-                gustrig_session::log_records::decode_can(d)
-                    .expect("frames")
-                    .len()
-            })
+            .map(|(_, d)| gustrig_telemetry::decode_can(d).expect("frames").len())
             .sum()
     };
     for (t, n) in [("/can/rx", 2044), ("/can/tx", 1342)] {

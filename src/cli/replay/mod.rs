@@ -17,10 +17,11 @@ use gustrig_rig::BusEvent;
 use gustrig_rig::control::{
     ControlLimits, Controller, OperatorCommand, TICK_NS, TestPlan, TickInputs,
 };
-use gustrig_session::log_records::{
-    can_frames_json, decode_can, prediction_json, schema_version_of,
+use gustrig_session::prediction_record::prediction_json;
+use gustrig_telemetry::{
+    SESSION_SCHEMA_VERSION, SessionInfo, SessionWriter, Topic, can_frames_json, decode_can,
+    read_messages, schema_version_of,
 };
-use gustrig_telemetry::{SESSION_SCHEMA_VERSION, SessionInfo, SessionWriter, Topic, read_messages};
 use serde_json::Value;
 
 use crate::exit::{CmdResult, Failure, bad_input, runtime};

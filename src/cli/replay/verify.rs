@@ -50,7 +50,7 @@ pub struct PredictionDiff {
 impl PredictionDiff {
     pub fn for_schema(version: u32) -> Self {
         Self {
-            stored_f32: version > gustrig_session::log_records::FIRST_SCHEMA_VERSION,
+            stored_f32: version > gustrig_telemetry::FIRST_SCHEMA_VERSION,
             ..Self::default()
         }
     }

@@ -6,7 +6,7 @@ mod error;
 mod event_log;
 pub mod live;
 pub mod live_tracker;
-pub mod log_records;
+pub mod prediction_record;
 pub mod preflight;
 pub mod realtime_runner;
 pub mod results;

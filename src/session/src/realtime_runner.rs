@@ -18,13 +18,15 @@ use gustrig_rig::control::{
     ControlLimits, Controller, Event, OperatorCommand, SupervisorState, TICK_NS, TestPlan,
     TickInputs, TickRecord,
 };
-use gustrig_telemetry::{LogItem, SESSION_SCHEMA_VERSION, SessionInfo, SessionWriter, Topic};
+use gustrig_telemetry::{
+    LogItem, SESSION_SCHEMA_VERSION, SessionInfo, SessionWriter, Topic, can_frames_json,
+};
 
 use crate::error::SessionError;
 use crate::event_log::{bus_event_json, event_json, operator_json, overrun_json};
 use crate::live::command_of;
 use crate::live_tracker::LiveTracker;
-use crate::log_records::{can_frames_json, prediction_json};
+use crate::prediction_record::prediction_json;
 use crate::results::Results;
 use crate::rt_knobs::{KnobReport, KnobRequest};
 use crate::shell::{Shell, ShellEvent, ShellSpec};

@@ -19,11 +19,12 @@ use gustrig_rig::predictor::Predictor;
 use gustrig_simrig::{FaultSchedule, SimOptions, VirtualRig};
 use gustrig_telemetry::{
     LogItem, Logger, LoggerHandle, SESSION_SCHEMA_VERSION, SessionInfo, SessionWriter, Topic,
+    can_frames_json,
 };
 
 use crate::error::SessionError;
 use crate::event_log::{bus_event_json, event_json, operator_json, overrun_json};
-use crate::log_records::{can_frames_json, prediction_json};
+use crate::prediction_record::prediction_json;
 use crate::results::Results;
 
 #[derive(Debug)]

@@ -4,6 +4,7 @@
 //! rig config, plan and DBC as attachments, and session metadata. The writer is meant to be
 //! owned by one logger thread (`logger.rs`): `mcap::Writer` compresses in the caller's thread.
 
+pub mod can_records;
 pub mod logger;
 pub mod messages;
 pub mod reader;
@@ -12,11 +13,12 @@ mod scan;
 pub mod schema;
 pub mod writer;
 
+pub use can_records::{RecordError, can_frames_json, decode_can};
 pub use logger::{LogItem, Logger, LoggerHandle};
 pub use messages::{
     MessageRef, SessionMessages, read_messages, read_messages_bytes, visit_messages,
 };
 pub use reader::{ChannelInfo, SessionSummary, read_summary, read_summary_bytes};
 pub use recover::{RecoverReport, recover, recover_bytes};
-pub use schema::{SESSION_SCHEMA_VERSION, Topic};
+pub use schema::{FIRST_SCHEMA_VERSION, SESSION_SCHEMA_VERSION, Topic, schema_version_of};
 pub use writer::{SessionInfo, SessionWriter, TelemetryError};

@@ -5,6 +5,17 @@
 /// f32 precision.
 pub const SESSION_SCHEMA_VERSION: u32 = 2;
 
+/// The version of sessions written before it was recorded in the metadata.
+pub const FIRST_SCHEMA_VERSION: u32 = 1;
+
+/// The schema version a session's metadata declares (early v1 files did not say).
+pub fn schema_version_of(metadata: &std::collections::BTreeMap<String, String>) -> u32 {
+    metadata
+        .get("session_schema_version")
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(FIRST_SCHEMA_VERSION)
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Topic {
     CanRx,

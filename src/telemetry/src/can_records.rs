@@ -1,22 +1,12 @@
-//! The tick-rate records of the session log: how schema version 2 writes CAN frames and
-//! predictions, and how every version reads them back. Runs write them; replay reads the
-//! frames and writes predictions exactly as the session it verifies did.
-//!
-//! Version 2 differs from 1 where the bytes went (`tools/log_layout_study.py`): one
-//! `/can/rx` and one `/can/tx` message per tick instead of one per frame (each MCAP message
-//! costs a 16-byte index entry and a record header, more than a CAN frame), and predictions
-//! at f32 precision (seven digits; the model is not good to more, and f64 digits were half
-//! of a v1 file). TickRecords stay f64: replay compares them bit for bit.
+//! The `/can/rx` and `/can/tx` records of a session: schema v2 writes one message per tick
+//! holding that tick's frames (an MCAP message costs a 16-byte index entry and a record
+//! header, more than a CAN frame); v1 wrote one message per frame. Runs write them through
+//! [`can_frames_json`]; every reader goes through [`decode_can`], which takes both.
 
 use std::fmt::Write as _;
 
 use gustrig_frames::RawFrame;
-use gustrig_rig::predictor::{PREDICTED_CHANNELS, Prediction};
-use serde::Serialize;
 use thiserror::Error;
-
-/// The schema version of sessions written before it was recorded in the metadata.
-pub const FIRST_SCHEMA_VERSION: u32 = 1;
 
 #[derive(Debug, Error, PartialEq, Eq)]
 pub enum RecordError {
@@ -111,37 +101,6 @@ fn parse_frame(f: &FrameRecord<'_>) -> Result<RawFrame, String> {
     RawFrame::new(id, &bytes).map_err(|e| format!("id {id}: {e}"))
 }
 
-#[derive(Serialize)]
-struct PredictionV2 {
-    tick: u64,
-    predicted: [f32; PREDICTED_CHANNELS],
-    residual: [f32; PREDICTED_CHANNELS],
-    gust_angle_rad: f32,
-    late: bool,
-}
-
-/// A prediction record as a session of `schema_version` stores it.
-pub fn prediction_json(p: &Prediction, schema_version: u32) -> Result<Vec<u8>, serde_json::Error> {
-    if schema_version <= FIRST_SCHEMA_VERSION {
-        return serde_json::to_vec(p);
-    }
-    serde_json::to_vec(&PredictionV2 {
-        tick: p.tick,
-        predicted: p.predicted.map(|x| x as f32),
-        residual: p.residual.map(|x| x as f32),
-        gust_angle_rad: p.gust_angle_rad as f32,
-        late: p.late,
-    })
-}
-
-/// The schema version a session's metadata declares (version 1 did not always say).
-pub fn schema_version_of(metadata: &std::collections::BTreeMap<String, String>) -> u32 {
-    metadata
-        .get("session_schema_version")
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(FIRST_SCHEMA_VERSION)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -194,29 +153,5 @@ mod tests {
             "{e:?}"
         );
         assert!(matches!(decode_can(b"{}"), Err(RecordError::Json(_))));
-    }
-
-    #[test]
-    fn v2_predictions_are_f32_and_v1_stay_f64() {
-        let p = Prediction {
-            tick: 3,
-            predicted: [0.1, 0.2, 0.3, 0.4, 1.0 / 3.0],
-            residual: [0.0; PREDICTED_CHANNELS],
-            gust_angle_rad: -0.010733079590543341,
-            late: false,
-        };
-        let v1 = String::from_utf8(prediction_json(&p, 1).expect("v1")).expect("utf8");
-        let v2 = String::from_utf8(prediction_json(&p, 2).expect("v2")).expect("utf8");
-        assert!(v1.contains("0.3333333333333333"), "{v1}");
-        assert!(
-            v2.contains("0.33333334") && !v2.contains("0.3333333333"),
-            "{v2}"
-        );
-        assert!(v2.starts_with("{\"tick\":3,\"predicted\":["), "{v2}");
-        let back: serde_json::Value = serde_json::from_str(&v2).expect("json");
-        assert_eq!(
-            back["gust_angle_rad"].as_f64().map(|x| x as f32),
-            Some(-0.010733079_f32)
-        );
     }
 }
