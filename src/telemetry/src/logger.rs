@@ -207,3 +207,101 @@ impl Sink {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::writer::SessionInfo;
+
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("gustrig-logger-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("scratch dir");
+        dir.join(name)
+    }
+
+    fn items() -> Vec<LogItem> {
+        (0..600u64)
+            .map(|k| {
+                LogItem::Batch(vec![(
+                    Topic::Tick,
+                    k * 3_906_250,
+                    format!("{{\"tick\":{k}}}").into_bytes(),
+                )])
+            })
+            .collect()
+    }
+
+    /// The thread and the task are two consumers of one queue: the same items make the same
+    /// file, byte for byte.
+    #[test]
+    fn thread_and_task_write_the_same_file() {
+        let (a, b) = (scratch("thread.mcap"), scratch("task.mcap"));
+        let info = SessionInfo::default();
+        let logger = Logger::spawn(SessionWriter::create(&a, &info).expect("a"), 4).expect("spawn");
+        let h = logger.handle();
+        for item in items() {
+            assert!(h.log_blocking(item));
+        }
+        drop(h);
+        let counts = logger.finish().expect("thread finish");
+        assert_eq!(counts.get(&Topic::Tick), Some(&600));
+
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .build()
+            .expect("runtime");
+        let (h, task) = Logger::task(SessionWriter::create(&b, &info).expect("b"), 1024);
+        for item in items() {
+            assert!(h.try_log(item), "room for all 600 before the task runs");
+        }
+        drop(h);
+        assert_eq!(rt.block_on(task).expect("task finish"), counts);
+        let (fa, fb) = (std::fs::read(&a).expect("a"), std::fs::read(&b).expect("b"));
+        assert!(
+            fa == fb,
+            "files differ ({} vs {} bytes)",
+            fa.len(),
+            fb.len()
+        );
+    }
+
+    /// A full queue never blocks the sender: the item is dropped, counted, and the handle
+    /// reports a failure (no record means no valid test).
+    #[test]
+    fn a_full_queue_drops_counts_and_fails_without_blocking() {
+        let path = scratch("full.mcap");
+        let (h, task) = Logger::task(
+            SessionWriter::create(&path, &SessionInfo::default()).expect("writer"),
+            2,
+        );
+        let mut items = items().into_iter();
+        for item in items.by_ref().take(2) {
+            assert!(h.try_log(item));
+        }
+        assert!(!h.failed());
+        assert!(!h.try_log(items.next().expect("third")));
+        assert_eq!(h.dropped(), 1);
+        assert!(h.failed());
+        drop(h);
+        let rt = tokio::runtime::Builder::new_current_thread()
+            .build()
+            .expect("runtime");
+        let counts = rt.block_on(task).expect("what was queued is written");
+        assert_eq!(counts.get(&Topic::Tick), Some(&2));
+    }
+
+    /// A device that takes no bytes fails at `create`, before a logger exists, with the
+    /// path and the OS's reason: a run never starts on a log it cannot write.
+    #[test]
+    fn a_full_device_is_refused_at_create_with_its_path() {
+        let full = std::path::Path::new("/dev/full");
+        if !full.exists() {
+            return;
+        }
+        let e = SessionWriter::create(full, &SessionInfo::default()).expect_err("refused");
+        let text = e.to_string();
+        assert!(
+            text.contains("/dev/full") && text.contains("No space"),
+            "{text}"
+        );
+    }
+}

@@ -17,7 +17,7 @@ pub enum TelemetryError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{path}: MCAP: {source}")]
+    #[error("{path}: MCAP: {}", with_causes(source))]
     Mcap {
         path: String,
         #[source]
@@ -33,6 +33,19 @@ pub enum TelemetryError {
     Damaged { path: String, message: String },
     #[error("{path}: nothing could be recovered ({message})")]
     NothingRecovered { path: String, message: String },
+}
+
+/// An error and its causes on one line: mcap's I/O error says only "I/O error from writing",
+/// and the operator needs the OS's reason (a full disk, a vanished mount).
+fn with_causes(e: &dyn std::error::Error) -> String {
+    let mut s = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        s.push_str(": ");
+        s.push_str(&c.to_string());
+        cause = c.source();
+    }
+    s
 }
 
 /// Session metadata written into the file (so it is self-describing years later).
