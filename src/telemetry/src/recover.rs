@@ -143,6 +143,11 @@ pub fn recover_bytes<W: Write + Seek>(
 /// The profile from the header record, which directly follows the magic.
 fn header_profile(input: &[u8]) -> Option<String> {
     let op = *input.get(8)?;
+    // Only a header record is parsed: mcap's parser slices other records (attachments)
+    // without checking their lengths, and this is the one parse the scan does not guard.
+    if op != mcap::records::op::HEADER {
+        return None;
+    }
     let len = usize::try_from(u64::from_le_bytes(input.get(9..17)?.try_into().ok()?)).ok()?;
     let body = input.get(17..17usize.checked_add(len)?)?;
     match mcap::parse_record(op, body).ok()? {
