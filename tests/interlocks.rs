@@ -126,3 +126,70 @@ fn unknown_fault_kind_is_bad_input() {
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("gremlins"), "{err}");
 }
+
+/// A logger failure is an interlock: with the log's file size capped by the OS (writes past
+/// 1 MB, about 15 s into the 39 s plan, fail with EFBIG), the run trips on "logger failure" mid-plan (exit 3), says the log
+/// failed and how to recover it, and `gustrig recover` gets back the session up to the
+/// failure. That the excitation goes off in the same tick is `control_step.rs`.
+#[test]
+fn a_failing_session_log_trips_the_run_and_stays_recoverable() {
+    let dir = std::env::temp_dir().join(format!("gustrig-il-{}-logfail", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let log = dir.join("s.mcap");
+    let fixed = dir.join("fixed.mcap");
+    // Ignored SIGXFSZ survives exec, so the write fails instead of the process dying.
+    let out = Command::new("bash")
+        .arg("-c")
+        .arg("trap '' XFSZ; ulimit -f 1000; exec \"$0\" \"$@\"")
+        .arg(env!("CARGO_BIN_EXE_gustrig"))
+        .args([
+            "run",
+            "--plan",
+            "rig-config/plans/quickstart.toml",
+            "--out",
+            log.to_str().expect("utf8"),
+            "--report",
+            dir.join("report").to_str().expect("utf8"),
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run gustrig under bash");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("interlock: logger failure"), "{err}");
+    assert!(
+        err.contains("session log failed during the run") && err.contains("gustrig recover"),
+        "{err}"
+    );
+    assert!(
+        err.contains("File too large"),
+        "the OS's reason is shown: {err}"
+    );
+    assert!(err.contains("no report"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+
+    let r = Command::new(env!("CARGO_BIN_EXE_gustrig"))
+        .args([
+            "recover",
+            log.to_str().expect("utf8"),
+            "-o",
+            fixed.to_str().expect("utf8"),
+        ])
+        .output()
+        .expect("recover");
+    let said = String::from_utf8_lossy(&r.stdout);
+    assert!(
+        matches!(r.status.code(), Some(0 | 3)),
+        "{said}{}",
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let s = gustrig_telemetry::read_summary(&fixed).expect("the recovered session reads");
+    let ticks = s
+        .channels
+        .iter()
+        .find(|c| c.topic == "/controller/tick")
+        .map_or(0, |c| c.messages);
+    // The cap is reached after several seconds of the plan: those ticks are back.
+    assert!(ticks > 256 * 5, "{ticks} ticks recovered: {said}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -108,14 +108,38 @@ pub fn run(a: RunArgs) -> CmdResult {
         outcome.ticks as f64 / 256.0,
         outcome.wall_s
     );
+    let log_failed = log_failure(&outcome, &a.out);
+    if log_failed && a.report.is_some() {
+        eprintln!("no report: the session log is incomplete");
+    }
     // The log is finished and valid even after a trip: report on what was recorded.
-    if let Some(dir) = &a.report {
+    if let Some(dir) = &a.report
+        && !log_failed
+    {
         crate::report::run(crate::report::ReportArgs {
             session: a.out.clone(),
             out: dir.clone(),
         })?;
     }
-    match outcome.trip {
+    interlock_exit(outcome.trip)
+}
+
+/// Says what became of a session log that failed during the run; true if it did.
+fn log_failure(outcome: &gustrig_session::Outcome, out: &std::path::Path) -> bool {
+    let Some(e) = &outcome.log_error else {
+        return false;
+    };
+    eprintln!(
+        "session log failed during the run: {e}\n  {} holds what was written before the \
+         failure: `gustrig recover {} -o FIXED.mcap` rebuilds it",
+        out.display(),
+        out.display()
+    );
+    true
+}
+
+fn interlock_exit(trip: Option<String>) -> CmdResult {
+    match trip {
         None => Ok(()),
         Some(reason) => {
             eprintln!("aborted by interlock: {reason}");
@@ -213,13 +237,8 @@ fn run_real(a: &RunArgs, cfg: &RigConfig, plan: &TestPlan) -> CmdResult {
         late.overruns,
         late.missed_periods
     );
-    match outcome.trip {
-        None => Ok(()),
-        Some(reason) => {
-            eprintln!("aborted by interlock: {reason}");
-            Err(Failure::Interlock(anyhow!("interlock: {reason}")))
-        }
-    }
+    log_failure(&outcome, &a.out);
+    interlock_exit(outcome.trip)
 }
 
 /// Safety limits from the rig config, and the airspeed ceiling from the predicted flutter

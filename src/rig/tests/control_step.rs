@@ -180,6 +180,17 @@ fn run(
     ticks: u64,
     fault_at: Option<FaultAt>,
 ) -> Vec<(u64, SupervisorState, bool, f64)> {
+    run_with_logger(nodes, c, ticks, fault_at, u64::MAX)
+}
+
+/// As `run`, with the logger reporting a failure from tick `logger_fails_at` on.
+fn run_with_logger(
+    nodes: &mut Nodes,
+    c: &mut Controller,
+    ticks: u64,
+    fault_at: Option<FaultAt>,
+    logger_fails_at: u64,
+) -> Vec<(u64, SupervisorState, bool, f64)> {
     let mut trace = Vec::new();
     let mut inbox: Vec<RawFrame> = Vec::with_capacity(64);
     for tick in 0..ticks {
@@ -198,7 +209,7 @@ fn run(
             bus_events: &[],
             operator: op,
             overrun: false,
-            logger_failed: false,
+            logger_failed: tick >= logger_fails_at,
         });
         nodes.react(tick, &out.tx);
         inbox.clear();
@@ -265,6 +276,26 @@ fn tip_acceleration_over_limit_trips_and_stops_excitation_within_a_tick() {
     let mut c = Controller::new(&plan, limits());
     run(&mut nodes(), &mut c, 40 + 256 * 3, None);
     assert_eq!(c.trip(), None);
+}
+
+/// No record means no valid test: a logger failure while the gust runs trips in that tick,
+/// with the excitation off, and latches.
+#[test]
+fn a_logger_failure_trips_and_stops_excitation_in_the_same_tick() {
+    let plan = TestPlan::from_toml_str(PLAN, "t.toml").expect("plan");
+    let mut c = Controller::new(&plan, limits());
+    let fails_at = 40 + 400;
+    let trace = run_with_logger(&mut nodes(), &mut c, 40 + 256 * 3, None, fails_at);
+    assert_eq!(c.trip(), Some(Trip::LoggerFailure));
+    assert_eq!(c.state(), SupervisorState::Latched);
+    let before = trace.iter().find(|t| t.0 == fails_at - 1).expect("tick");
+    assert!(before.2, "the gust ran before the failure");
+    let at = trace.iter().find(|t| t.0 == fails_at).expect("tick");
+    assert!(
+        matches!(at.1, SupervisorState::Aborting | SupervisorState::Latched) && !at.2,
+        "tick of the failure: {at:?}"
+    );
+    assert!(trace.iter().filter(|t| t.0 >= fails_at).all(|t| !t.2));
 }
 
 #[test]

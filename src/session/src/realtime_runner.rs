@@ -30,7 +30,7 @@ use crate::prediction_record::prediction_json;
 use crate::results::Results;
 use crate::rt_knobs::{KnobReport, KnobRequest};
 use crate::shell::{Shell, ShellEvent, ShellSpec};
-use crate::virtual_runner::{Outcome, attach_session_files, predictor_for};
+use crate::virtual_runner::{Outcome, attach_session_files, log_outcome, predictor_for};
 
 #[derive(Debug)]
 pub struct RealtimeSpec<'a> {
@@ -385,7 +385,7 @@ pub fn run_realtime(
         .join()
         .map_err(|_| SessionError::Thread("the predictor thread panicked".into()))?;
     drop(h);
-    shell.finish()?;
+    let log_error = log_outcome(shell.finish(), &trip)?;
     if predictions_dropped > 0 {
         eprintln!(
             "warning: {predictions_dropped} ticks could not be handed to the logger/predictor"
@@ -399,6 +399,7 @@ pub fn run_realtime(
             table: results.table(),
             results,
             final_state: controller.state(),
+            log_error,
         },
         late,
     ))

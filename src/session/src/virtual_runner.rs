@@ -35,6 +35,23 @@ pub struct Outcome {
     pub table: String,
     pub results: Results,
     pub final_state: SupervisorState,
+    /// The session log failed during the run, which tripped it (`trip` says so); the file
+    /// holds what was written before and `gustrig recover` rebuilds it.
+    pub log_error: Option<String>,
+}
+
+/// A log that failed during a run tripped the supervisor: then the trip is the run's outcome
+/// and the log's error its cause. A log that fails only at `finish`, after a clean run, is an
+/// error of the run.
+pub(crate) fn log_outcome<T, E: Into<SessionError>>(
+    finished: Result<T, E>,
+    trip: &Option<String>,
+) -> Result<Option<String>, SessionError> {
+    match finished {
+        Ok(_) => Ok(None),
+        Err(e) if trip.is_some() => Ok(Some(e.into().to_string())),
+        Err(e) => Err(e.into()),
+    }
 }
 
 /// Everything a virtual run needs besides the plan and rig.
@@ -333,7 +350,7 @@ pub fn run_virtual(
     stage.send(batch, stage_ticks)?;
     let results = stage.finish()?;
     drop(h);
-    logger.finish()?;
+    let log_error = log_outcome(logger.finish(), &trip)?;
     Ok(Outcome {
         ticks: tick + 1,
         wall_s: wall.elapsed().as_secs_f64(),
@@ -341,6 +358,7 @@ pub fn run_virtual(
         table: results.table(),
         results,
         final_state: controller.state(),
+        log_error,
     })
 }
 

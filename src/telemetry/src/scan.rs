@@ -195,9 +195,16 @@ pub(crate) fn scan(
                 // Indexes, attachments, metadata: no messages inside.
                 _ => {}
             }
-            st.notes.push(format!(
-                "record at byte {pos} (opcode 0x{opcode:02x}) is cut off: {len} bytes claimed, {avail} present"
-            ));
+            st.notes.push(if opcode == op::CHUNK && len == u64::MAX {
+                // The writer's placeholder length: it stopped before closing this chunk.
+                format!(
+                    "chunk at byte {pos} was never closed (the writer stopped): {avail} bytes of it present"
+                )
+            } else {
+                format!(
+                    "record at byte {pos} (opcode 0x{opcode:02x}) is cut off: {len} bytes claimed, {avail} present"
+                )
+            });
             break;
         }
         // `len <= avail` which is a usize, so this cannot truncate.
