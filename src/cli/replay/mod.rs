@@ -17,7 +17,7 @@ use gustrig_rig::BusEvent;
 use gustrig_rig::control::{
     ControlLimits, Controller, OperatorCommand, TICK_NS, TestPlan, TickInputs,
 };
-use gustrig_session::prediction_record::prediction_json;
+use gustrig_session::prediction_record::{prediction_json, write_prediction_json};
 use gustrig_telemetry::{
     SESSION_SCHEMA_VERSION, SessionInfo, SessionWriter, Topic, can_frames_json, decode_can,
     read_messages, schema_version_of,
@@ -233,6 +233,8 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         let handle = scope.spawn(move || stage.run(job_rx, predictor, writer));
         let mut result = Ok(());
         let mut batch = Vec::with_capacity(JOB_BATCH);
+        let writing = a.out.is_some();
+        let mut rec_buf = Vec::with_capacity(1024);
         for (i, (t, logged)) in ticks.iter().enumerate() {
             let k = i as u64;
             let out = controller.step(&TickInputs {
@@ -242,17 +244,18 @@ pub fn run(a: ReplayArgs) -> CmdResult {
                 overrun: overruns.contains(&k),
                 logger_failed: false,
             });
-            let rec_json = match serde_json::to_vec(&out.record) {
-                Ok(j) => j,
-                Err(e) => {
-                    result = Err(runtime(e));
-                    break;
-                }
-            };
-            if a.verify && rec_json != *logged {
+            // One buffer for the comparison; a copy travels only when it is to be written
+            // (an allocation freed on the other thread costs more than the comparison).
+            rec_buf.clear();
+            if let Err(e) = serde_json::to_writer(&mut rec_buf, &out.record) {
+                result = Err(runtime(e));
+                break;
+            }
+            let rec_json = &rec_buf;
+            if a.verify && rec_json != logged {
                 let (x, y): (Value, Value) = (
                     serde_json::from_slice(logged).unwrap_or(Value::Null),
-                    serde_json::from_slice(&rec_json).unwrap_or(Value::Null),
+                    serde_json::from_slice(rec_json).unwrap_or(Value::Null),
                 );
                 result = Err(Failure::Runtime(anyhow!(
                     "replay differs at tick {k} ({} ns): TickRecord {}",
@@ -265,7 +268,7 @@ pub fn run(a: ReplayArgs) -> CmdResult {
                 k,
                 t: *t,
                 rec: out.record,
-                rec_json,
+                rec_json: if writing { rec_buf.clone() } else { Vec::new() },
             };
             batch.push(job);
             if batch.len() == JOB_BATCH {
@@ -364,6 +367,7 @@ impl PredictionStage<'_> {
         mut predictor: gustrig_rig::predictor::Predictor,
         mut writer: Option<SessionWriter>,
     ) -> Result<PredictionTotals, Failure> {
+        let mut pred_buf = Vec::with_capacity(512);
         let mut totals = PredictionTotals {
             diff: PredictionDiff::for_schema(self.logged_version),
             rms: BTreeMap::new(),
@@ -378,16 +382,18 @@ impl PredictionStage<'_> {
         {
             let pred = predictor.on_tick(&rec).map_err(runtime)?;
             // Compared in the logged session's encoding, written in this build's.
-            let pred_json = prediction_json(&pred, self.logged_version).map_err(runtime)?;
+            pred_buf.clear();
+            write_prediction_json(&mut pred_buf, &pred, self.logged_version).map_err(runtime)?;
+            let pred_json = &pred_buf;
             let logged_p = self.logged_pred.get(&k).copied();
             if self.verify {
                 if let (PredictionCheck::Closeness(_), Some(p)) = (self.check, logged_p) {
                     totals.diff.add(p, &pred);
-                } else if logged_p.is_some_and(|p| *p != pred_json) {
+                } else if logged_p.is_some_and(|p| p != pred_json) {
                     let x = logged_p
                         .and_then(|p| serde_json::from_slice(p).ok())
                         .unwrap_or(Value::Null);
-                    let y: Value = serde_json::from_slice(&pred_json).unwrap_or(Value::Null);
+                    let y: Value = serde_json::from_slice(pred_json).unwrap_or(Value::Null);
                     return Err(Failure::Runtime(anyhow!(
                         "replay differs at tick {k} ({t} ns): prediction {}",
                         first_difference(&x, &y)

@@ -19,16 +19,30 @@ struct PredictionV2 {
 
 /// A prediction record as a session of `schema_version` stores it.
 pub fn prediction_json(p: &Prediction, schema_version: u32) -> Result<Vec<u8>, serde_json::Error> {
+    let mut out = Vec::with_capacity(256);
+    write_prediction_json(&mut out, p, schema_version)?;
+    Ok(out)
+}
+
+/// As [`prediction_json`], appended to `out` (a buffer reused per tick by replay).
+pub fn write_prediction_json(
+    out: &mut Vec<u8>,
+    p: &Prediction,
+    schema_version: u32,
+) -> Result<(), serde_json::Error> {
     if schema_version <= FIRST_SCHEMA_VERSION {
-        return serde_json::to_vec(p);
+        return serde_json::to_writer(out, p);
     }
-    serde_json::to_vec(&PredictionV2 {
-        tick: p.tick,
-        predicted: p.predicted.map(|x| x as f32),
-        residual: p.residual.map(|x| x as f32),
-        gust_angle_rad: p.gust_angle_rad as f32,
-        late: p.late,
-    })
+    serde_json::to_writer(
+        out,
+        &PredictionV2 {
+            tick: p.tick,
+            predicted: p.predicted.map(|x| x as f32),
+            residual: p.residual.map(|x| x as f32),
+            gust_angle_rad: p.gust_angle_rad as f32,
+            late: p.late,
+        },
+    )
 }
 
 #[cfg(test)]
