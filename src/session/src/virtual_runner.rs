@@ -210,7 +210,7 @@ pub fn run_virtual(
 
     let mut controller = Controller::new(plan, limits);
     let stage = PredictorStage::spawn(predictor_for(cfg, plan)?, h.clone())?;
-    let mut stage_ticks: Vec<StageTick> = Vec::with_capacity(8);
+    let mut stage_ticks: Vec<StageTick> = Vec::with_capacity(33);
     let mut frames: Vec<RawFrame> = Vec::with_capacity(256);
     let mut arrivals: Vec<u64> = Vec::with_capacity(256);
     let mut events = Vec::with_capacity(16);
@@ -221,7 +221,7 @@ pub fn run_virtual(
     let max_ticks = ((plan.nominal_duration_s() + allowance_s(plan)) * 256.0) as u64;
     let mut trip = None;
     let mut tick = 0u64;
-    let mut batch: Batch = Vec::with_capacity(64);
+    let mut batch: Batch = Vec::with_capacity(256);
     loop {
         let now = tick * TICK_NS;
         bus.advance_to(now);
@@ -326,8 +326,9 @@ pub fn run_virtual(
             }
         }
         stage_ticks.push(StageTick { rec, finished });
-        // A batch every 8 ticks (31 ms of rig time) keeps queue traffic low.
-        if tick.is_multiple_of(8) {
+        // A batch every 32 ticks (125 ms of rig time): each hand-over wakes a thread, and
+        // at 8 ticks the wake-ups showed in the profile.
+        if tick.is_multiple_of(32) {
             stage.send(std::mem::take(&mut batch), std::mem::take(&mut stage_ticks))?;
         }
         match controller.state() {
