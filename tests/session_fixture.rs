@@ -237,3 +237,27 @@ fn replay_of_the_fixture_resimulates_the_controller() {
         assert_eq!(frames(&new, t), n, "{t} regrouped");
     }
 }
+
+/// `bench step` drives the control step from a session's logged inputs and reports its cost
+/// per tick (a measurement, so only its shape is checked here).
+#[test]
+fn bench_step_measures_the_control_step_on_logged_inputs() {
+    let o = gustrig(&[
+        "bench",
+        "step",
+        "--session",
+        s(&fixture()),
+        "--repeat",
+        "2",
+        "--json",
+    ]);
+    let out = must_succeed(&o, "bench step");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(v["ticks"], 644, "{v}");
+    assert!(
+        v["ns_per_tick_median"].as_f64().is_some_and(|x| x > 0.0),
+        "{v}"
+    );
+    let o = gustrig(&["bench", "step", "--session", "no-such.mcap"]);
+    assert_eq!(o.status.code(), Some(2));
+}

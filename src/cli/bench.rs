@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use clap::Subcommand;
 use gustrig_model::{Flow, GustInput, GustSignal, Model, ModelParams};
+use gustrig_rig::control::{Controller, TICK_NS};
 use serde_json::json;
 
 use crate::exit::{CmdResult, model_error};
@@ -17,6 +18,18 @@ pub enum BenchCommand {
         /// Simulated seconds per repetition.
         #[arg(long = "seconds", default_value_t = 60.0)]
         seconds: f64,
+        #[arg(long)]
+        json: bool,
+    },
+    /// The control step alone, fed a session's logged inputs tick by tick (decode, plan,
+    /// supervisor, command, record): cost per 256 Hz tick and its share of the period.
+    Step {
+        /// A session to take the inputs from, e.g. the README's `quickstart.mcap`.
+        #[arg(long, value_name = "FILE.mcap")]
+        session: PathBuf,
+        /// Passes over the session; the fastest and the median are reported.
+        #[arg(long, default_value_t = 10)]
+        repeat: u32,
         #[arg(long)]
         json: bool,
     },
@@ -38,7 +51,57 @@ pub fn run(c: BenchCommand) -> CmdResult {
     match c {
         BenchCommand::Model { seconds, json } => model(seconds, json),
         BenchCommand::Study { rig, threads, json } => crate::study::bench(&rig, threads, json),
+        BenchCommand::Step {
+            session,
+            repeat,
+            json,
+        } => step(&session, repeat, json),
     }
+}
+
+fn step(session: &std::path::Path, repeat: u32, as_json: bool) -> CmdResult {
+    if repeat == 0 {
+        return Err(crate::exit::bad_input(anyhow::anyhow!(
+            "--repeat 0: expected at least one pass"
+        )));
+    }
+    let s = gustrig_telemetry::read_messages(session).map_err(crate::exit::bad_input)?;
+    let inputs = crate::replay::StepInputs::read(&s, &session.display().to_string())?;
+    let n = s.topic(gustrig_telemetry::Topic::Tick.name()).len() as u64;
+    // Looked up before the clock starts: the loop hands the step ready inputs too.
+    let ticks: Vec<_> = (0..n).map(|k| inputs.tick(k)).collect();
+    let mut per_tick_ns = Vec::with_capacity(repeat as usize);
+    for _ in 0..repeat {
+        let mut c = Controller::new(&inputs.plan, inputs.limits.clone());
+        let t0 = Instant::now();
+        for t in &ticks {
+            std::hint::black_box(c.step(t));
+        }
+        per_tick_ns.push(t0.elapsed().as_secs_f64() * 1e9 / n.max(1) as f64);
+    }
+    per_tick_ns.sort_by(f64::total_cmp);
+    let best = per_tick_ns[0];
+    let median = per_tick_ns[per_tick_ns.len() / 2];
+    let period_ns = TICK_NS as f64;
+    if as_json {
+        println!(
+            "{}",
+            json!({
+                "ticks": n,
+                "repeat": repeat,
+                "ns_per_tick_best": best,
+                "ns_per_tick_median": median,
+                "period_share_median": median / period_ns,
+            })
+        );
+    } else {
+        println!(
+            "control step: {median:.0} ns per tick median, {best:.0} ns best, over {n} ticks x {repeat}: {:.3} % of the {:.3} ms period",
+            100.0 * median / period_ns,
+            period_ns * 1e-6
+        );
+    }
+    Ok(())
 }
 
 fn model(seconds: f64, as_json: bool) -> CmdResult {

@@ -4,7 +4,10 @@
 //! session's model numerics are this build's (`verify.rs`); `--rig` swaps the model
 //! parameters and reports old prediction, new prediction and measurement per point.
 
+mod inputs;
 mod verify;
+
+pub(crate) use inputs::StepInputs;
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -12,19 +15,16 @@ use std::path::PathBuf;
 use anyhow::{Context, anyhow};
 use clap::Args;
 use gustrig_config::RigConfig;
-use gustrig_frames::RawFrame;
-use gustrig_rig::BusEvent;
-use gustrig_rig::control::{
-    ControlLimits, Controller, OperatorCommand, TICK_NS, TestPlan, TickInputs,
-};
+use gustrig_rig::control::{Controller, TICK_NS};
 use gustrig_session::prediction_record::{prediction_json, write_prediction_json};
 use gustrig_telemetry::{
-    SESSION_SCHEMA_VERSION, SessionInfo, SessionWriter, Topic, can_frames_json, decode_can,
-    read_messages, schema_version_of,
+    SESSION_SCHEMA_VERSION, SessionInfo, SessionWriter, Topic, can_frames_json, read_messages,
+    schema_version_of,
 };
 use serde_json::Value;
 
 use crate::exit::{CmdResult, Failure, bad_input, runtime};
+use inputs::{attachment, frames_of};
 use verify::{PredictionCheck, PredictionDiff, first_difference, prediction_check};
 
 #[derive(Debug, Args)]
@@ -44,12 +44,6 @@ pub struct ReplayArgs {
     pub out: Option<PathBuf>,
 }
 
-fn attachment<'a>(atts: &'a [(String, Vec<u8>)], name: &str) -> Option<&'a [u8]> {
-    atts.iter()
-        .find(|(n, _)| n == name)
-        .map(|(_, d)| d.as_slice())
-}
-
 /// The tick a logged message belongs to.
 #[derive(Debug, serde::Deserialize)]
 struct TickOf {
@@ -62,43 +56,11 @@ struct LoggedPredicted {
     predicted: Vec<f64>,
 }
 
-fn bus_event(name: &str) -> Option<BusEvent> {
-    match name {
-        "BusOff" => Some(BusEvent::BusOff),
-        "ErrorPassive" => Some(BusEvent::ErrorPassive),
-        "ErrorWarning" => Some(BusEvent::ErrorWarning),
-        "ErrorActive" => Some(BusEvent::ErrorActive),
-        "Restarted" => Some(BusEvent::Restarted),
-        _ => None,
-    }
-}
-
-fn operator(name: &str) -> OperatorCommand {
-    match name {
-        "Start" => OperatorCommand::Start,
-        "Pause" => OperatorCommand::Pause,
-        "Resume" => OperatorCommand::Resume,
-        "Abort" => OperatorCommand::Abort,
-        _ => OperatorCommand::None,
-    }
-}
-
 pub fn run(a: ReplayArgs) -> CmdResult {
     let s = read_messages(&a.session).map_err(bad_input)?;
     let name = a.session.display().to_string();
-    let plan_text = attachment(&s.attachments, "plan.toml")
-        .ok_or_else(|| bad_input(anyhow!("{name}: no plan.toml attachment")))?;
-    let plan = TestPlan::from_toml_str(
-        &String::from_utf8_lossy(plan_text),
-        &format!("{name}:plan.toml"),
-    )
-    .map_err(bad_input)?;
-    let limits: ControlLimits = serde_json::from_str(
-        s.metadata
-            .get("control_limits")
-            .ok_or_else(|| bad_input(anyhow!("{name}: session metadata has no control_limits")))?,
-    )
-    .map_err(|e| bad_input(anyhow!("{name}: control_limits: {e}")))?;
+    let inputs = StepInputs::read(&s, &name)?;
+    let plan = &inputs.plan;
     let logged_rig = attachment(&s.attachments, "rig.toml")
         .ok_or_else(|| bad_input(anyhow!("{name}: no rig.toml attachment")))?;
     let logged_cfg = RigConfig::from_toml_str(
@@ -116,57 +78,13 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         )));
     }
 
-    // Inputs per tick, from the log.
     let ticks = s.topic(Topic::Tick.name());
-    let mut rx: BTreeMap<u64, Vec<RawFrame>> = BTreeMap::new();
-    let frames_of = |topic: Topic| {
-        let mut by_tick: BTreeMap<u64, Vec<(u64, RawFrame)>> = BTreeMap::new();
-        for (t, data) in s.topic(topic.name()) {
-            let frames = decode_can(data)
-                .map_err(|e| bad_input(anyhow!("{name}: {} at {t} ns: {e}", topic.name())))?;
-            // Logged at the tick that took them (v2), or at arrival (v1): a frame delivered
-            // at time t was drained by the first tick at or after t.
-            by_tick
-                .entry(t.div_ceil(TICK_NS))
-                .or_default()
-                .extend(frames);
-        }
-        Ok::<_, Failure>(by_tick)
-    };
-    let rx_logged = frames_of(Topic::CanRx)?;
     // The sent frames are outputs: read only to be rewritten.
     let tx_logged = match a.out {
-        Some(_) => frames_of(Topic::CanTx)?,
+        Some(_) => frames_of(&s, Topic::CanTx, &name)?,
         None => BTreeMap::new(),
     };
-    for (k, frames) in &rx_logged {
-        rx.insert(*k, frames.iter().map(|(_, f)| *f).collect());
-    }
     let logged_version = schema_version_of(&s.metadata);
-    let mut ops: BTreeMap<u64, OperatorCommand> = BTreeMap::new();
-    let mut overruns: std::collections::BTreeSet<u64> = std::collections::BTreeSet::new();
-    let mut bus_events: BTreeMap<u64, Vec<BusEvent>> = BTreeMap::new();
-    for (_, data) in s.topic(Topic::Event.name()) {
-        let Ok(v) = serde_json::from_slice::<Value>(data) else {
-            continue;
-        };
-        let Some(tick) = v.get("tick").and_then(Value::as_u64) else {
-            continue;
-        };
-        if v.get("overrun").and_then(Value::as_bool) == Some(true) {
-            overruns.insert(tick);
-        }
-        if let Some(o) = v.get("operator").and_then(Value::as_str) {
-            ops.insert(tick, operator(o));
-        }
-        if let Some(e) = v
-            .get("bus_event")
-            .and_then(Value::as_str)
-            .and_then(bus_event)
-        {
-            bus_events.entry(tick).or_default().push(e);
-        }
-    }
     // Predictions by tick: a real-clock run may have dropped some (flagged, not waited for).
     let mut logged_pred: BTreeMap<u64, &Vec<u8>> = BTreeMap::new();
     for (_, d) in s.topic(Topic::Prediction.name()) {
@@ -175,9 +93,8 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         }
     }
 
-    let mut controller = Controller::new(&plan, limits);
-    let predictor = gustrig_session::predictor_for(&cfg, &plan).map_err(bad_input)?;
-    let empty = Vec::new();
+    let mut controller = Controller::new(plan, inputs.limits.clone());
+    let predictor = gustrig_session::predictor_for(&cfg, plan).map_err(bad_input)?;
     let writer = match &a.out {
         Some(p) => {
             let mut info = SessionInfo::default();
@@ -201,7 +118,7 @@ pub fn run(a: ReplayArgs) -> CmdResult {
                     .map_err(runtime)?;
             }
             // In this build's schema: a v1 session's frames are regrouped per tick.
-            for (topic, logged) in [(Topic::CanRx, &rx_logged), (Topic::CanTx, &tx_logged)] {
+            for (topic, logged) in [(Topic::CanRx, &inputs.rx), (Topic::CanTx, &tx_logged)] {
                 for (k, frames) in logged {
                     let data = can_frames_json(frames.iter().map(|(t, f)| (*t, f)));
                     w.write(topic, k * TICK_NS, &data).map_err(runtime)?;
@@ -237,13 +154,7 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         let mut rec_buf = Vec::with_capacity(1024);
         for (i, (t, logged)) in ticks.iter().enumerate() {
             let k = i as u64;
-            let out = controller.step(&TickInputs {
-                frames: rx.get(&k).unwrap_or(&empty),
-                bus_events: bus_events.get(&k).map(Vec::as_slice).unwrap_or(&[]),
-                operator: ops.get(&k).copied().unwrap_or_default(),
-                overrun: overruns.contains(&k),
-                logger_failed: false,
-            });
+            let out = controller.step(&inputs.tick(k));
             // One buffer for the comparison; a copy travels only when it is to be written
             // (an allocation freed on the other thread costs more than the comparison).
             rec_buf.clear();
