@@ -9,6 +9,7 @@ mod gust_spec;
 mod mcap_cmd;
 mod model_cmd;
 mod monitor;
+mod progress;
 mod recover;
 mod replay;
 mod report;

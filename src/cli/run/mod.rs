@@ -97,9 +97,18 @@ pub fn run(a: RunArgs) -> CmdResult {
         rig_text: read_text(&a.rig),
         plan_text: read_text(&a.plan),
     };
-    let outcome = gustrig_session::run_virtual(&cfg, &plan, spec, None)
-        .context("virtual run")
-        .map_err(runtime)?;
+    // Points done and rig seconds on a terminal: an hour's plan takes half a minute here.
+    let rig_s = plan.nominal_duration_s().ceil().max(1.0) as usize;
+    let bar = crate::progress::Progress::new(&plan.header.name, rig_s, "s of rig time");
+    let mut show = |rec: &gustrig_rig::control::TickRecord,
+                    _: Option<&gustrig_rig::control::Event>| {
+        if rec.tick.is_multiple_of(256) {
+            bar.set((rec.time_ns / 1_000_000_000) as usize);
+        }
+    };
+    let outcome = gustrig_session::run_virtual(&cfg, &plan, spec, Some(&mut show));
+    bar.finish();
+    let outcome = outcome.context("virtual run").map_err(runtime)?;
     println!("{}", outcome.table);
     println!(
         "session: {} ({} ticks, {:.1} s rig time, {:.2} s wall)",

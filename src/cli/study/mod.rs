@@ -7,7 +7,6 @@ mod args;
 mod cases;
 mod findings;
 mod paper;
-mod progress;
 mod record;
 mod render;
 mod spec;
@@ -22,10 +21,10 @@ use gustrig_config::{RigConfig, SupportSelect};
 use rayon::prelude::*;
 use serde_json::{Value, json};
 
+use crate::progress::Progress;
 pub use args::StudyCommand;
 use args::{HarmonicArgs, MergeArgs, RunArgs};
 use cases::Context;
-use progress::Progress;
 use record::{CaseRecord, CasesFile};
 use spec::{Case, FORMAT_VERSION, RigIdentity, Spec, Study, fnv1a_hex};
 
@@ -116,7 +115,11 @@ fn execute(
     cases: &[(usize, Case)],
     threads: Option<usize>,
 ) -> Result<Vec<CaseRecord>, Failure> {
-    let progress = Progress::new(&format!("study {}", spec.study.kind()), cases.len());
+    let progress = Progress::new(
+        &format!("study {}", spec.study.kind()),
+        cases.len(),
+        "cases",
+    );
     let mut pool = rayon::ThreadPoolBuilder::new();
     if let Some(n) = threads {
         pool = pool.num_threads(n);

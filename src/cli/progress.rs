@@ -1,5 +1,6 @@
 //! A one-line progress bar on stderr, drawn only when stderr is a terminal (logs and tests
-//! stay clean). Workers call `tick` from any thread; redraws are throttled.
+//! stay clean): a study's cases, a virtual run's rig seconds. Workers call `tick` (one more)
+//! or `set` (so many done) from any thread; redraws are throttled.
 
 use std::io::{IsTerminal, Write};
 use std::sync::Mutex;
@@ -12,16 +13,19 @@ const REDRAW: Duration = Duration::from_millis(100);
 pub struct Progress {
     label: String,
     total: usize,
+    /// What is counted, after the count ("cases", "s of rig time").
+    unit: String,
     start: Instant,
     /// `None` when quiet; (cases done, last redraw).
     state: Option<Mutex<(usize, Option<Instant>)>>,
 }
 
 impl Progress {
-    pub fn new(label: &str, total: usize) -> Self {
+    pub fn new(label: &str, total: usize, unit: &str) -> Self {
         Self {
             label: label.into(),
             total,
+            unit: unit.into(),
             start: Instant::now(),
             state: std::io::stderr()
                 .is_terminal()
@@ -30,9 +34,17 @@ impl Progress {
     }
 
     pub fn tick(&self) {
+        self.advance(|done| done + 1);
+    }
+
+    pub fn set(&self, done: usize) {
+        self.advance(|_| done);
+    }
+
+    fn advance(&self, to: impl FnOnce(usize) -> usize) {
         let Some(m) = &self.state else { return };
         let Ok(mut s) = m.lock() else { return };
-        s.0 += 1;
+        s.0 = to(s.0).min(self.total);
         let now = Instant::now();
         if s.0 < self.total && s.1.is_some_and(|t| now - t < REDRAW) {
             return;
@@ -49,11 +61,12 @@ impl Progress {
         let mut err = std::io::stderr();
         let _ = write!(
             err,
-            "\r{} [{}{}] {done}/{} cases, {elapsed:.1} s, ~{left:.1} s left ",
+            "\r{} [{}{}] {done}/{} {}, {elapsed:.1} s, ~{left:.1} s left ",
             self.label,
             "#".repeat(filled),
             "-".repeat(WIDTH - filled),
-            self.total
+            self.total,
+            self.unit
         );
         let _ = err.flush();
     }
