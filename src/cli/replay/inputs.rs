@@ -13,10 +13,21 @@ use serde_json::Value;
 
 use crate::exit::{Failure, bad_input};
 
-pub(crate) fn attachment<'a>(atts: &'a [(String, Vec<u8>)], name: &str) -> Option<&'a [u8]> {
-    atts.iter()
-        .find(|(n, _)| n == name)
+/// The session's attached `file` (rig.toml, plan.toml) parsed by `parse(text, label)`;
+/// errors name the session and the file.
+pub(crate) fn attached<T, E: Into<anyhow::Error>>(
+    s: &SessionMessages,
+    name: &str,
+    file: &str,
+    parse: impl FnOnce(&str, &str) -> Result<T, E>,
+) -> Result<T, Failure> {
+    let data = s
+        .attachments
+        .iter()
+        .find(|(n, _)| n == file)
         .map(|(_, d)| d.as_slice())
+        .ok_or_else(|| bad_input(anyhow!("{name}: no {file} attachment")))?;
+    parse(&String::from_utf8_lossy(data), &format!("{name}:{file}")).map_err(bad_input)
 }
 
 /// A topic's frames by the tick that took them, each with its arrival time.
@@ -54,13 +65,7 @@ pub struct StepInputs {
 impl StepInputs {
     /// `name` labels errors (the session's path).
     pub fn read(s: &SessionMessages, name: &str) -> Result<Self, Failure> {
-        let plan_text = attachment(&s.attachments, "plan.toml")
-            .ok_or_else(|| bad_input(anyhow!("{name}: no plan.toml attachment")))?;
-        let plan = TestPlan::from_toml_str(
-            &String::from_utf8_lossy(plan_text),
-            &format!("{name}:plan.toml"),
-        )
-        .map_err(bad_input)?;
+        let plan = attached(s, name, "plan.toml", TestPlan::from_toml_str)?;
         let limits: ControlLimits =
             serde_json::from_str(s.metadata.get("control_limits").ok_or_else(|| {
                 bad_input(anyhow!("{name}: session metadata has no control_limits"))

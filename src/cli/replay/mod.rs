@@ -24,7 +24,7 @@ use gustrig_telemetry::{
 use serde_json::Value;
 
 use crate::exit::{CmdResult, Failure, bad_input, runtime};
-use inputs::{attachment, frames_of};
+use inputs::{attached, frames_of};
 use verify::{PredictionCheck, PredictionDiff, first_difference, prediction_check};
 
 #[derive(Debug, Args)]
@@ -61,13 +61,7 @@ pub fn run(a: ReplayArgs) -> CmdResult {
     let name = a.session.display().to_string();
     let inputs = StepInputs::read(&s, &name)?;
     let plan = &inputs.plan;
-    let logged_rig = attachment(&s.attachments, "rig.toml")
-        .ok_or_else(|| bad_input(anyhow!("{name}: no rig.toml attachment")))?;
-    let logged_cfg = RigConfig::from_toml_str(
-        &String::from_utf8_lossy(logged_rig),
-        &format!("{name}:rig.toml"),
-    )
-    .map_err(bad_input)?;
+    let logged_cfg = attached(&s, &name, "rig.toml", RigConfig::from_toml_str)?;
     let cfg = match &a.rig {
         Some(p) => RigConfig::load(p).map_err(bad_input)?,
         None => logged_cfg,
