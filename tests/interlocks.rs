@@ -128,7 +128,7 @@ fn unknown_fault_kind_is_bad_input() {
 }
 
 /// A logger failure is an interlock: with the log's file size capped by the OS (writes past
-/// 1 MB, about 15 s into the 39 s plan, fail with EFBIG), the run trips on "logger failure" mid-plan (exit 3), says the log
+/// 200 kB, some 15 s into the 39 s plan, fail with EFBIG), the run trips on "logger failure" mid-plan (exit 3), says the log
 /// failed and how to recover it, and `gustrig recover` gets back the session up to the
 /// failure. That the excitation goes off in the same tick is `control_step.rs`.
 #[test]
@@ -140,7 +140,7 @@ fn a_failing_session_log_trips_the_run_and_stays_recoverable() {
     // Ignored SIGXFSZ survives exec, so the write fails instead of the process dying.
     let out = Command::new("bash")
         .arg("-c")
-        .arg("trap '' XFSZ; ulimit -f 1000; exec \"$0\" \"$@\"")
+        .arg("trap '' XFSZ; ulimit -f 200; exec \"$0\" \"$@\"")
         .arg(env!("CARGO_BIN_EXE_gustrig"))
         .args([
             "run",
@@ -183,12 +183,8 @@ fn a_failing_session_log_trips_the_run_and_stays_recoverable() {
         "{said}{}",
         String::from_utf8_lossy(&r.stderr)
     );
-    let s = gustrig_telemetry::read_summary(&fixed).expect("the recovered session reads");
-    let ticks = s
-        .channels
-        .iter()
-        .find(|c| c.topic == "/controller/tick")
-        .map_or(0, |c| c.messages);
+    let s = gustrig_session::read_session(&fixed).expect("the recovered session reads");
+    let ticks = s.topic("/controller/tick").len();
     // The cap is reached after several seconds of the plan: those ticks are back.
     assert!(ticks > 256 * 5, "{ticks} ticks recovered: {said}");
     let _ = std::fs::remove_dir_all(&dir);

@@ -28,20 +28,14 @@ fn wait_for_rig(bus: &str) {
 }
 
 fn ticks_in(path: &std::path::Path) -> (u64, u64) {
-    let o = gustrig(&["mcap", "info", path.to_str().expect("utf8"), "--json"]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
-    let ch = v["channels"]
-        .as_array()
-        .expect("channels")
-        .iter()
-        .find(|c| c["topic"] == "/controller/tick")
-        .cloned()
-        .unwrap_or_default();
-    let n = ch["messages"].as_u64().unwrap_or(0);
-    let span = ch["last_log_time_ns"].as_u64().unwrap_or(0)
-        - ch["first_log_time_ns"].as_u64().unwrap_or(0);
-    (n, span)
+    let s =
+        gustrig_session::read_session(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let ticks = s.topic("/controller/tick");
+    let span = match (ticks.first(), ticks.last()) {
+        (Some(a), Some(b)) => b.0 - a.0,
+        _ => 0,
+    };
+    (ticks.len() as u64, span)
 }
 
 const PLAN: &str = "[plan]\nname = \"rt\"\nairspeed_tolerance_mps = 0.6\n[[point]]\nkind = \"harmonic\"\nairspeed_mps = 18.5\nfrequencies_hz = [12.5]\nsettle_s = 1.0\nrecord_s = DUR\n";

@@ -102,13 +102,14 @@ fn rewrite(
     meta: impl FnOnce(&mut std::collections::BTreeMap<String, String>),
     mut edit: impl FnMut(&str, &mut serde_json::Value) -> bool,
 ) {
-    use gustrig_telemetry::{SessionInfo, SessionWriter, Topic, read_messages};
-    let s = read_messages(src).expect("read session");
+    use gustrig_telemetry::{SessionInfo, SessionWriter, Topic};
+    // Unpacked to per-tick JSON, edited, written back per tick (readers take both layouts).
+    let s = gustrig_session::read_session(src).expect("read session");
     let mut info = SessionInfo {
         entries: s.metadata.clone(),
     };
     meta(&mut info.entries);
-    let mut w = SessionWriter::create(dst, &info).expect("create");
+    let mut w = SessionWriter::create_per_tick(dst, &info).expect("create");
     for (name, data) in &s.attachments {
         w.attach(name, "application/octet-stream", data)
             .expect("attach");
@@ -175,7 +176,7 @@ fn verify_compares_predictions_bitwise_only_under_the_same_model_numerics() {
         |m| {
             m.insert(key.into(), "gustrig-model numerics 0 (test)".into());
         },
-        // Well above the f32 step the log stores predictions at (1e-6 near 8 m/s²).
+        // Well above the grid the log stores predictions on (7.8e-5 m/s², 1/64 of the LSB).
         |topic, v| topic == "/predictor/prediction" && nudge(v, "predicted", Some(tip), 1e-3),
     );
     let o = gustrig(&["replay", other.to_str().expect("utf8"), "--verify"]);

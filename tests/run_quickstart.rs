@@ -1,5 +1,6 @@
 //! End-to-end: the quickstart plan against the in-process virtual rig on the virtual clock
-//! completes, and its MCAP holds every channel with the expected message counts.
+//! completes, and its MCAP holds every channel with the expected message counts (per tick
+//! once unpacked; a block per second in the file).
 
 mod common;
 use common::gustrig;
@@ -30,36 +31,23 @@ fn quickstart_completes_and_logs_every_channel() {
     assert!(stdout.contains("sweep"), "{stdout}");
     assert!(report.join("index.html").is_file() && report.join("frequency_response.png").is_file());
 
-    let info = gustrig(&["mcap", "info", out.to_str().expect("utf8"), "--json"]);
-    assert!(
-        info.status.success(),
-        "{}",
-        String::from_utf8_lossy(&info.stderr)
-    );
-    let v: serde_json::Value = serde_json::from_slice(&info.stdout).expect("json");
-    let count = |topic: &str| {
+    let info = |path: &std::path::Path| -> serde_json::Value {
+        let o = gustrig(&["mcap", "info", path.to_str().expect("utf8"), "--json"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice(&o.stdout).expect("json")
+    };
+    let channel = |v: &serde_json::Value, topic: &str| -> serde_json::Value {
         v["channels"]
             .as_array()
             .expect("channels")
             .iter()
             .find(|c| c["topic"] == topic)
-            .and_then(|c| c["messages"].as_u64())
-            .unwrap_or(0)
+            .cloned()
+            .unwrap_or_else(|| panic!("no {topic}: {v}"))
     };
-    let ticks = count("/controller/tick");
-    // One TickRecord and one prediction per 256 Hz tick, one SYNC and one command sent per tick.
-    assert!(ticks > 256 * 35, "{ticks} ticks");
-    assert_eq!(count("/predictor/prediction"), ticks);
-    // Schema v2: one message per tick and direction holds that tick's frames. The controller
-    // sends a SYNC every tick; every tick after start-up receives the nodes' answers.
-    assert_eq!(count("/can/tx"), ticks);
-    assert!(
-        count("/can/rx") >= ticks - 256 && count("/can/rx") <= ticks,
-        "rx {}",
-        count("/can/rx")
-    );
-    assert_eq!(count("/controller/point_results"), 5);
-    assert!(count("/controller/events") >= 10);
+    let v = info(&out);
+    assert_eq!(v["metadata"]["session_schema_version"], "3");
+    assert_eq!(v["metadata"]["session_layout"], "blocks");
     let att: Vec<&str> = v["attachments"]
         .as_array()
         .expect("att")
@@ -69,17 +57,80 @@ fn quickstart_completes_and_logs_every_channel() {
     for a in ["rig.toml", "plan.toml", "gustrig.dbc"] {
         assert!(att.contains(&a), "{att:?}");
     }
-    assert_eq!(v["metadata"]["session_schema_version"], "2");
-    // Time range: ticks span the run at 3.906 ms.
-    let tick_ch = v["channels"]
-        .as_array()
-        .expect("ch")
+
+    // Per tick, as every reader sees the session (blocks unpacked).
+    let s = gustrig_session::read_session(&out).expect("session reads");
+    let count = |topic: &str| s.topic(topic).len() as u64;
+    let ticks = count("/controller/tick");
+    // One TickRecord and one prediction per 256 Hz tick, one SYNC and one command sent per tick.
+    assert!(ticks > 256 * 35, "{ticks} ticks");
+    assert_eq!(count("/predictor/prediction"), ticks);
+    // The controller sends a SYNC every tick; every tick after start-up receives the nodes'
+    // answers.
+    assert_eq!(count("/can/tx"), ticks);
+    assert!(
+        count("/can/rx") >= ticks - 256 && count("/can/rx") <= ticks,
+        "rx {}",
+        count("/can/rx")
+    );
+    assert_eq!(count("/controller/point_results"), 5);
+    assert!(count("/controller/events") >= 10);
+    let times: Vec<u64> = s
+        .topic("/controller/tick")
         .iter()
-        .find(|c| c["topic"] == "/controller/tick")
-        .expect("tick");
+        .map(|(t, _)| *t)
+        .collect();
+    assert!(
+        times.windows(2).all(|w| w[1] - w[0] == 3_906_250),
+        "ticks are contiguous at 3.906 ms"
+    );
+
+    // In the file: a protobuf block per second on each tick-rate topic, aligned to seconds.
+    for topic in [
+        "/controller/tick",
+        "/predictor/prediction",
+        "/can/rx",
+        "/can/tx",
+    ] {
+        let c = channel(&v, topic);
+        assert_eq!(c["schema"], "gustrig.Block", "{c}");
+        assert_eq!(c["message_encoding"], "protobuf", "{c}");
+        assert_eq!(c["messages"].as_u64(), Some(ticks.div_ceil(256)), "{c}");
+    }
+
+    // Unpacked for Foxglove: a JSON message per tick, 256 Hz x duration, and it replays to
+    // the same bits.
+    let flat = dir.join("flat.mcap");
+    let o = gustrig(&[
+        "mcap",
+        "unpack",
+        out.to_str().expect("utf8"),
+        "--out",
+        flat.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let f = info(&flat);
+    assert_eq!(f["metadata"]["session_layout"], "per-tick");
+    let tick_ch = channel(&f, "/controller/tick");
+    assert_eq!(tick_ch["message_encoding"], "json");
+    assert_eq!(tick_ch["messages"].as_u64(), Some(ticks));
+    assert_eq!(
+        channel(&f, "/predictor/prediction")["messages"].as_u64(),
+        Some(ticks)
+    );
+    assert_eq!(channel(&f, "/can/tx")["messages"].as_u64(), Some(ticks));
     let span = tick_ch["last_log_time_ns"].as_u64().expect("t")
         - tick_ch["first_log_time_ns"].as_u64().expect("t");
     assert_eq!(span, (ticks - 1) * 3_906_250);
+    let o = gustrig(&["replay", flat.to_str().expect("utf8"), "--verify"]);
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{said}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(said.contains("ticks and predictions identical"), "{said}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

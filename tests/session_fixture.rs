@@ -208,14 +208,14 @@ fn replay_of_the_fixture_resimulates_the_controller() {
         "replay --verify",
     );
     assert!(out.contains("ticks and predictions identical"), "{out}");
-    // ... and it is a schema-v2 file: the v1 per-frame messages regrouped per tick, every
+    // ... and it is a schema-v3 file: the v1 per-frame messages packed into blocks, every
     // frame kept.
     let info: serde_json::Value = serde_json::from_str(&must_succeed(
         &gustrig(&["mcap", "info", s(&new), "--json"]),
         "mcap info",
     ))
     .expect("info json");
-    assert_eq!(info["metadata"]["session_schema_version"], "2", "{info}");
+    assert_eq!(info["metadata"]["session_schema_version"], "3", "{info}");
     let topic = |t: &str| {
         info["channels"]
             .as_array()
@@ -223,10 +223,10 @@ fn replay_of_the_fixture_resimulates_the_controller() {
             .cloned()
             .unwrap_or_else(|| panic!("no {t}: {info}"))
     };
-    assert_eq!(topic("/can/rx")["schema"], "gustrig.CanFrames");
-    assert!(topic("/can/tx")["messages"].as_u64() <= Some(644), "{info}");
+    assert_eq!(topic("/can/rx")["schema"], "gustrig.Block");
+    assert!(topic("/can/tx")["messages"].as_u64() <= Some(4), "{info}");
     let frames = |path: &std::path::Path, t: &str| -> usize {
-        let m = gustrig_telemetry::read_messages(path).expect("readable");
+        let m = gustrig_session::read_session(path).expect("readable");
         m.topic(t)
             .iter()
             .map(|(_, d)| gustrig_telemetry::decode_can(d).expect("frames").len())
@@ -234,7 +234,7 @@ fn replay_of_the_fixture_resimulates_the_controller() {
     };
     for (t, n) in [("/can/rx", 2044), ("/can/tx", 1342)] {
         assert_eq!(frames(&fixture(), t), n, "{t} in the fixture");
-        assert_eq!(frames(&new, t), n, "{t} regrouped");
+        assert_eq!(frames(&new, t), n, "{t} packed");
     }
 }
 

@@ -5,8 +5,11 @@ Reads SESSION with the `mcap` package twice (through the summary and chunk index
 linearly from the first byte, CRCs validated both ways), and compares what it finds with
 `gustrig mcap info --json`: the channel list (topic, message encoding, schema name and
 encoding), message counts and time ranges per topic, attachments and metadata. Also checks
-that every schema is non-empty and every jsonschema-encoded schema parses as a JSON object.
-Exits 1 naming every mismatch, 2 on usage errors.
+that every schema is non-empty and every jsonschema-encoded schema parses as a JSON object,
+and decodes every protobuf message with the `protobuf` package from the schema's own
+FileDescriptorSet (as Foxglove does): schema-v3 blocks must tile the ticks without gap or
+overlap, each with a per-tick column of `count` values. Exits 1 naming every mismatch, 2 on
+usage errors.
 
 Usage: python3 tools/mcap_interop.py SESSION.mcap [--gustrig BIN] [--info-of OTHER.mcap]
 
@@ -27,6 +30,65 @@ try:
     from mcap.reader import NonSeekingReader, make_reader
 except ImportError:
     sys.exit("mcap_interop: the Python `mcap` package is missing: python3 -m pip install mcap")
+
+
+def protobuf_class(schema):
+    """The message class a protobuf schema (a FileDescriptorSet) names, via the protobuf
+    package alone."""
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    fds = descriptor_pb2.FileDescriptorSet.FromString(schema.data)
+    pool = descriptor_pool.DescriptorPool()
+    for f in fds.file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(schema.name))
+
+
+def check_blocks(path):
+    """Decodes the protobuf channels' messages; returns (ticks per topic, problems)."""
+    problems, classes, spans = [], {}, {}
+    with open(path, "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            if channel.message_encoding != "protobuf":
+                continue
+            if schema.id not in classes:
+                try:
+                    classes[schema.id] = protobuf_class(schema)
+                except Exception as e:  # descriptor errors have no common base
+                    problems.append(f"{channel.topic}: schema {schema.name!r} unusable: {e}")
+                    classes[schema.id] = None
+            cls = classes[schema.id]
+            if cls is None:
+                continue
+            try:
+                b = cls.FromString(message.data)
+            except Exception as e:
+                problems.append(f"{channel.topic} at {message.log_time}: {e}")
+                continue
+            spans.setdefault(channel.topic, []).append((b.first_tick, b.count))
+            for c in b.columns:
+                if c.name == "tick":
+                    # Values are cumsum(delta), twice for order 2 (gustrig's columns.rs).
+                    v = list(c.delta)
+                    for _ in range(max(c.order, 1)):
+                        acc, out = 0, []
+                        for d in v:
+                            acc += d
+                            out.append(acc)
+                        v = out
+                    if v != list(range(b.first_tick, b.first_tick + b.count)):
+                        problems.append(f"{channel.topic} block at {b.first_tick}: tick column decodes to {v[:3]}...")
+            per_tick = [c for c in b.columns if len(c.delta) == b.count]
+            if not per_tick:
+                problems.append(f"{channel.topic} block at tick {b.first_tick}: no column of {b.count} values")
+    ticks = {}
+    for topic, s in spans.items():
+        s.sort()
+        for (a, n), (b, _) in zip(s, s[1:]):
+            if a + n != b:
+                problems.append(f"{topic}: block at tick {a} ({n} ticks) is followed by one at {b}")
+        ticks[topic] = sum(n for _, n in s)
+    return ticks, problems
 
 
 def python_view(path):
@@ -164,8 +226,17 @@ def main():
         py, problems = python_view(a.session)
     except Exception as e:  # the package's errors have no common base worth naming here
         py, problems = None, [f"the mcap package cannot read it: {type(e).__name__}: {e}"]
+    blocks = {}
     if py is not None:
         problems += compare(py, gustrig_view(a.gustrig, a.info_of or a.session))
+        try:
+            blocks, more = check_blocks(a.session)
+        except ImportError:
+            more = ["the Python `protobuf` package is missing: python3 -m pip install protobuf"]
+        problems += more
+        tick_counts = set(blocks.values())
+        if len(tick_counts) > 1:
+            problems.append(f"block topics cover different numbers of ticks: {blocks}")
     if problems:
         print(f"mcap interop: FAIL for {a.session}", file=sys.stderr)
         for p in problems:
@@ -176,6 +247,8 @@ def main():
         f"{py['messages']} messages, {len(py['attachments'])} attachments and "
         f"{len(py['metadata'])} metadata entries agree with gustrig mcap info"
     )
+    for topic, n in sorted(blocks.items()):
+        print(f"  {topic}: protobuf blocks decode with the protobuf package, {n} ticks without gaps")
     return 0
 
 

@@ -65,7 +65,7 @@ fn step(session: &std::path::Path, repeat: u32, as_json: bool) -> CmdResult {
             "--repeat 0: expected at least one pass"
         )));
     }
-    let s = gustrig_telemetry::read_messages(session).map_err(crate::exit::bad_input)?;
+    let s = gustrig_session::read_session(session).map_err(crate::exit::bad_input)?;
     let inputs = crate::replay::StepInputs::read(&s, &session.display().to_string())?;
     let n = s.topic(gustrig_telemetry::Topic::Tick.name()).len() as u64;
     // Looked up before the clock starts: the loop hands the step ready inputs too.

@@ -1,10 +1,12 @@
 //! `gustrig mcap info FILE`: channels, schemas, message counts, time range, attachments and
-//! session metadata of a session log.
+//! session metadata of a session log. `gustrig mcap unpack FILE --out NEW`: the same session
+//! with its blocks unpacked to a JSON message per tick, for plotting in Foxglove/Lichtblick.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
+use anyhow::Context;
 use clap::Subcommand;
-use gustrig_telemetry::read_summary;
+use gustrig_telemetry::{SessionInfo, SessionWriter, Topic, read_summary};
 
 use crate::exit::{CmdResult, bad_input, runtime};
 
@@ -16,10 +18,58 @@ pub enum McapCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Write the session with one JSON message per tick on every topic (about six times the
+    /// size): each value plots over time in Foxglove or Lichtblick. Replay and reports read
+    /// both forms.
+    Unpack {
+        file: PathBuf,
+        #[arg(long, value_name = "NEW.mcap")]
+        out: PathBuf,
+    },
+}
+
+fn unpack(file: &Path, out: &Path) -> CmdResult {
+    if file == out {
+        return Err(bad_input(anyhow::anyhow!(
+            "--out {} is the session itself: choose another file",
+            out.display()
+        )));
+    }
+    let s = gustrig_session::read_session(file).map_err(bad_input)?;
+    let mut info = SessionInfo::default();
+    info.entries.extend(s.metadata.clone());
+    info.entries
+        .insert("unpacked_from".into(), file.display().to_string());
+    let mut w = SessionWriter::create_per_tick(out, &info).map_err(runtime)?;
+    for (n, d) in &s.attachments {
+        w.attach(n, "application/octet-stream", d)
+            .map_err(runtime)?;
+    }
+    // One time-ordered stream, as a run would have logged it per tick.
+    let mut all: Vec<(u64, Topic, &[u8])> = Vec::new();
+    for t in Topic::ALL {
+        all.extend(
+            s.topic(t.name())
+                .iter()
+                .map(|(lt, d)| (*lt, t, d.as_slice())),
+        );
+    }
+    all.sort_by_key(|(lt, _, _)| *lt);
+    for (lt, t, d) in all {
+        w.write(t, lt, d).map_err(runtime)?;
+    }
+    let counts = w
+        .finish()
+        .context("finishing the unpacked session")
+        .map_err(runtime)?;
+    let ticks = counts.get(&Topic::Tick).copied().unwrap_or(0);
+    println!("{}: {ticks} ticks, one message per tick", out.display());
+    Ok(())
 }
 
 pub fn run(c: McapCommand) -> CmdResult {
     match c {
+        McapCommand::Unpack { file, out } => unpack(&file, &out),
         McapCommand::Info { file, json } => {
             if !file.exists() {
                 return Err(bad_input(anyhow::anyhow!(

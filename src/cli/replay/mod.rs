@@ -15,12 +15,11 @@ use std::path::PathBuf;
 use anyhow::{Context, anyhow};
 use clap::Args;
 use gustrig_config::RigConfig;
-use gustrig_rig::control::{Controller, TICK_NS};
-use gustrig_session::prediction_record::{prediction_json, write_prediction_json};
-use gustrig_telemetry::{
-    SESSION_SCHEMA_VERSION, SessionInfo, SessionWriter, Topic, can_frames_json, read_messages,
-    schema_version_of,
-};
+use gustrig_frames::RawFrame;
+use gustrig_rig::control::Controller;
+use gustrig_session::blocks::{BlockMessage, Packer};
+use gustrig_session::prediction_record::write_prediction_json;
+use gustrig_telemetry::{SessionInfo, SessionWriter, Topic, schema_version_of};
 use serde_json::Value;
 
 use crate::exit::{CmdResult, Failure, bad_input, runtime};
@@ -57,7 +56,7 @@ struct LoggedPredicted {
 }
 
 pub fn run(a: ReplayArgs) -> CmdResult {
-    let s = read_messages(&a.session).map_err(bad_input)?;
+    let s = gustrig_session::read_session(&a.session).map_err(bad_input)?;
     let name = a.session.display().to_string();
     let inputs = StepInputs::read(&s, &name)?;
     let plan = &inputs.plan;
@@ -111,13 +110,8 @@ pub fn run(a: ReplayArgs) -> CmdResult {
                 w.attach("rig-override.toml", "application/toml", &text)
                     .map_err(runtime)?;
             }
-            // In this build's schema: a v1 session's frames are regrouped per tick.
-            for (topic, logged) in [(Topic::CanRx, &inputs.rx), (Topic::CanTx, &tx_logged)] {
-                for (k, frames) in logged {
-                    let data = can_frames_json(frames.iter().map(|(t, f)| (*t, f)));
-                    w.write(topic, k * TICK_NS, &data).map_err(runtime)?;
-                }
-            }
+            // Events first, as a run logs them ahead of the blocks of their ticks; the frames
+            // are packed with the replayed records, in this build's schema.
             for topic in [Topic::Event, Topic::PointResult] {
                 for (t, d) in s.topic(topic.name()) {
                     w.write(topic, *t, d).map_err(runtime)?;
@@ -140,17 +134,17 @@ pub fn run(a: ReplayArgs) -> CmdResult {
             check: &check,
             logged_pred: &logged_pred,
             logged_version,
+            rx: &inputs.rx,
+            tx: &tx_logged,
         };
         let handle = scope.spawn(move || stage.run(job_rx, predictor, writer));
         let mut result = Ok(());
         let mut batch = Vec::with_capacity(JOB_BATCH);
-        let writing = a.out.is_some();
         let mut rec_buf = Vec::with_capacity(1024);
         for (i, (t, logged)) in ticks.iter().enumerate() {
             let k = i as u64;
             let out = controller.step(&inputs.tick(k));
-            // One buffer for the comparison; a copy travels only when it is to be written
-            // (an allocation freed on the other thread costs more than the comparison).
+            // One buffer for the comparison, reused: the record itself travels to be written.
             rec_buf.clear();
             if let Err(e) = serde_json::to_writer(&mut rec_buf, &out.record) {
                 result = Err(runtime(e));
@@ -173,7 +167,6 @@ pub fn run(a: ReplayArgs) -> CmdResult {
                 k,
                 t: *t,
                 rec: out.record,
-                rec_json: if writing { rec_buf.clone() } else { Vec::new() },
             };
             batch.push(job);
             if batch.len() == JOB_BATCH {
@@ -247,7 +240,6 @@ struct PredictionJob {
     k: u64,
     t: u64,
     rec: gustrig_rig::control::TickRecord,
-    rec_json: Vec<u8>,
 }
 
 /// What the prediction stage accumulates: the closeness report and, per point, the sums of
@@ -258,11 +250,16 @@ struct PredictionTotals {
     n_rec: BTreeMap<u32, u64>,
 }
 
+type FramesByTick = BTreeMap<u64, Vec<(u64, RawFrame)>>;
+
 struct PredictionStage<'a> {
     verify: bool,
     check: &'a PredictionCheck,
     logged_pred: &'a BTreeMap<u64, &'a Vec<u8>>,
     logged_version: u32,
+    /// The frames written with the replayed records by `--out`.
+    rx: &'a FramesByTick,
+    tx: &'a FramesByTick,
 }
 
 impl PredictionStage<'_> {
@@ -273,22 +270,20 @@ impl PredictionStage<'_> {
         mut writer: Option<SessionWriter>,
     ) -> Result<PredictionTotals, Failure> {
         let mut pred_buf = Vec::with_capacity(512);
+        let mut packer = Packer::new();
+        let mut blocks: Vec<BlockMessage> = Vec::with_capacity(4);
+        let none = Vec::new();
         let mut totals = PredictionTotals {
             diff: PredictionDiff::for_schema(self.logged_version),
             rms: BTreeMap::new(),
             n_rec: BTreeMap::new(),
         };
-        for PredictionJob {
-            k,
-            t,
-            rec,
-            rec_json,
-        } in jobs.into_iter().flatten()
-        {
+        for PredictionJob { k, t, rec } in jobs.into_iter().flatten() {
             let pred = predictor.on_tick(&rec).map_err(runtime)?;
             // Compared in the logged session's encoding, written in this build's.
             pred_buf.clear();
-            write_prediction_json(&mut pred_buf, &pred, self.logged_version).map_err(runtime)?;
+            write_prediction_json(&mut pred_buf, &pred, self.logged_version, &rec.values)
+                .map_err(runtime)?;
             let pred_json = &pred_buf;
             let logged_p = self.logged_pred.get(&k).copied();
             if self.verify {
@@ -321,12 +316,29 @@ impl PredictionStage<'_> {
                 }
             }
             if let Some(w) = writer.as_mut() {
-                w.write(Topic::Tick, t, &rec_json).map_err(runtime)?;
-                let data = prediction_json(&pred, SESSION_SCHEMA_VERSION).map_err(runtime)?;
-                w.write(Topic::Prediction, t, &data).map_err(runtime)?;
+                let rx = self
+                    .rx
+                    .get(&k)
+                    .unwrap_or(&none)
+                    .iter()
+                    .map(|(a, f)| (*a, f));
+                let tx = self
+                    .tx
+                    .get(&k)
+                    .unwrap_or(&none)
+                    .iter()
+                    .map(|(a, f)| (*a, f));
+                packer.push(&rec, rx, tx, Some(&pred), &mut blocks);
+                for (topic, lt, data) in blocks.drain(..) {
+                    w.write(topic, lt, &data).map_err(runtime)?;
+                }
             }
         }
-        if let Some(w) = writer {
+        if let Some(mut w) = writer {
+            packer.finish(&mut blocks);
+            for (topic, lt, data) in blocks.drain(..) {
+                w.write(topic, lt, &data).map_err(runtime)?;
+            }
             w.finish()
                 .context("finishing the replayed session")
                 .map_err(runtime)?;

@@ -10,6 +10,7 @@ use std::collections::BTreeMap;
 
 use gustrig_rig::predictor::{PREDICTED_CHANNELS, Prediction};
 use gustrig_session::MODEL_NUMERICS_KEY;
+use gustrig_session::prediction_record::v3_stored;
 use serde_json::Value;
 
 /// How logged predictions are checked.
@@ -35,11 +36,13 @@ pub fn prediction_check(metadata: &BTreeMap<String, String>) -> PredictionCheck 
 }
 
 /// Largest |logged - replayed| prediction per channel, beside the largest |logged| value
-/// for scale. Compared at the precision the session stored (f32 from schema v2), so that
-/// storage rounding is not reported as a model difference.
+/// for scale. Compared at the precision the session stored (f32 from schema v2, a grid
+/// finer than the sensor from v3), so that storage rounding is not reported as a model
+/// difference.
 #[derive(Debug, Clone, Default)]
 pub struct PredictionDiff {
-    stored_f32: bool,
+    /// The session's schema version: how it stored predictions.
+    version: u32,
     max_diff: [f64; PREDICTED_CHANNELS],
     max_logged: [f64; PREDICTED_CHANNELS],
     compared: u64,
@@ -50,7 +53,7 @@ pub struct PredictionDiff {
 impl PredictionDiff {
     pub fn for_schema(version: u32) -> Self {
         Self {
-            stored_f32: version > gustrig_telemetry::FIRST_SCHEMA_VERSION,
+            version,
             ..Self::default()
         }
     }
@@ -69,10 +72,12 @@ impl PredictionDiff {
         };
         self.compared += 1;
         for (c, (&old, &new)) in values.iter().zip(&replayed.predicted).enumerate() {
-            let (old, new) = if self.stored_f32 {
-                (f64::from(old as f32), f64::from(new as f32))
-            } else {
-                (old, new)
+            // Logged f32 values read back as the f64 nearest their shortest decimal: `as
+            // f32` recovers the stored bits.
+            let (old, new) = match self.version {
+                v if v <= gustrig_telemetry::FIRST_SCHEMA_VERSION => (old, new),
+                2 => (f64::from(old as f32), f64::from(new as f32)),
+                _ => (f64::from(old as f32), f64::from(v3_stored(c, new))),
             };
             // Identical bits count as no difference even for infinities.
             let d = if old.to_bits() == new.to_bits() {

@@ -5,7 +5,8 @@ use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 use anyhow::{Context, anyhow};
-use gustrig_telemetry::{Topic, visit_messages};
+use gustrig_session::visit_session;
+use gustrig_telemetry::Topic;
 use serde::Deserialize;
 
 /// Channels the predictor models (the gust angle, the sixth, is its input).
@@ -104,7 +105,7 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
         Topic::Prediction.name(),
         Topic::PointResult.name(),
     );
-    let metadata = visit_messages(
+    let metadata = visit_session(
         path,
         &mut |m| {
             if m.topic == tick_t {

@@ -2,6 +2,7 @@
 //! virtual rig on the virtual bus), the pure control step, the predictor and the MCAP logger,
 //! and collects the per-point results. The binary and the simulation tests share it.
 
+pub mod blocks;
 mod error;
 mod event_log;
 pub mod live;
@@ -11,6 +12,7 @@ pub mod preflight;
 pub mod realtime_runner;
 pub mod results;
 pub mod rt_knobs;
+pub mod session_file;
 mod shell;
 pub mod virtual_runner;
 
@@ -21,6 +23,7 @@ pub use error::SessionError;
 pub const MODEL_NUMERICS_KEY: &str = "model_numerics";
 pub use realtime_runner::{Lateness, RealtimeSpec, run_realtime};
 pub use results::{PointResult, Results};
+pub use session_file::{ReadError, Unpacker, read_session, unpack_session, visit_session};
 pub use virtual_runner::{Outcome, RunSpec, TickObserver, predictor_for, run_virtual};
 
 /// The source revision this build was made from (`git rev-parse`, "-modified" when the work

@@ -18,15 +18,13 @@ use gustrig_rig::control::{
     ControlLimits, Controller, Event, OperatorCommand, SupervisorState, TICK_NS, TestPlan,
     TickInputs, TickRecord,
 };
-use gustrig_telemetry::{
-    LogItem, SESSION_SCHEMA_VERSION, SessionInfo, SessionWriter, Topic, can_frames_json,
-};
+use gustrig_telemetry::{LogItem, SessionInfo, SessionWriter, Topic};
 
+use crate::blocks::Packer;
 use crate::error::SessionError;
 use crate::event_log::{bus_event_json, event_json, operator_json, overrun_json};
 use crate::live::command_of;
 use crate::live_tracker::LiveTracker;
-use crate::prediction_record::prediction_json;
 use crate::results::Results;
 use crate::rt_knobs::{KnobReport, KnobRequest};
 use crate::shell::{Shell, ShellEvent, ShellSpec};
@@ -201,9 +199,14 @@ pub fn run_realtime(
         .name("gustrig-predictor".into())
         .spawn(move || {
             let mut results = Results::default();
+            let mut packer = Packer::new();
+            let mut blocks = Vec::with_capacity(4);
             for item in prx {
                 let rec = item.rec;
-                feed.log.try_log(LogItem::Batch(log_batch(&item)));
+                let events = log_batch(&item);
+                if !events.is_empty() {
+                    feed.log.try_log(LogItem::Batch(events));
+                }
                 if want_capture {
                     let rx = item
                         .rx
@@ -220,16 +223,21 @@ pub fn run_realtime(
                 for e in shell_events(&item, &segments) {
                     feed.event(e);
                 }
+                // log_time is the tick that consumed the frames (replay feeds them to that
+                // tick); each frame keeps its arrival time.
+                let rx = item
+                    .rx
+                    .iter()
+                    .filter_map(|(t, f)| f.as_ref().map(|f| (*t, f)));
+                let tx = item.tx.iter().flatten().map(|f| (item.now_ns, f));
+                packer.push(&rec, rx, tx, pred.as_ref(), &mut blocks);
+                if !blocks.is_empty() {
+                    feed.log
+                        .try_log(LogItem::Batch(std::mem::take(&mut blocks)));
+                }
                 let Some(pred) = pred else {
                     continue;
                 };
-                if let Ok(data) = prediction_json(&pred, SESSION_SCHEMA_VERSION) {
-                    feed.log.try_log(LogItem::Message {
-                        topic: Topic::Prediction,
-                        log_time_ns: rec.time_ns,
-                        data,
-                    });
-                }
                 results.on_tick(&rec, Some(&pred));
                 if let Some(Event::SegmentFinished { segment }) = item.event {
                     let label = segments
@@ -246,6 +254,10 @@ pub fn run_realtime(
                         });
                     }
                 }
+            }
+            packer.finish(&mut blocks);
+            if !blocks.is_empty() {
+                feed.log.try_log(LogItem::Batch(blocks));
             }
             results
         })
@@ -405,26 +417,10 @@ pub fn run_realtime(
     ))
 }
 
-/// The tick's log records: its frames, record and events, as one batch for the logger.
+/// The tick's events, as one batch for the logger (its frames and record go into blocks).
 fn log_batch(item: &LoopItem) -> Vec<(Topic, u64, Vec<u8>)> {
     let rec = &item.rec;
-    let mut batch = Vec::with_capacity(12);
-    // log_time is the tick that consumed the frames (replay feeds them to that tick); the
-    // payload keeps each frame's arrival time.
-    if item.rx.iter().any(|(_, f)| f.is_some()) {
-        let rx = item
-            .rx
-            .iter()
-            .filter_map(|(t, f)| f.as_ref().map(|f| (*t, f)));
-        batch.push((Topic::CanRx, rec.time_ns, can_frames_json(rx)));
-    }
-    if item.tx.iter().any(Option::is_some) {
-        let tx = item.tx.iter().flatten().map(|f| (item.now_ns, f));
-        batch.push((Topic::CanTx, item.now_ns, can_frames_json(tx)));
-    }
-    if let Ok(d) = serde_json::to_vec(rec) {
-        batch.push((Topic::Tick, rec.time_ns, d));
-    }
+    let mut batch = Vec::new();
     if item.overrun {
         batch.push((Topic::Event, rec.time_ns, overrun_json(rec.tick)));
     }

@@ -17,14 +17,11 @@ use gustrig_rig::control::{
 };
 use gustrig_rig::predictor::Predictor;
 use gustrig_simrig::{FaultSchedule, SimOptions, VirtualRig};
-use gustrig_telemetry::{
-    LogItem, Logger, LoggerHandle, SESSION_SCHEMA_VERSION, SessionInfo, SessionWriter, Topic,
-    can_frames_json,
-};
+use gustrig_telemetry::{LogItem, Logger, LoggerHandle, SessionInfo, SessionWriter, Topic};
 
+use crate::blocks::Packer;
 use crate::error::SessionError;
 use crate::event_log::{bus_event_json, event_json, operator_json, overrun_json};
-use crate::prediction_record::prediction_json;
 use crate::results::Results;
 
 #[derive(Debug)]
@@ -233,10 +230,6 @@ pub fn run_virtual(
             arrivals.push(f.timestamp_ns);
             frames.push(f.frame);
         }
-        if !frames.is_empty() {
-            let rx = arrivals.iter().copied().zip(&frames);
-            log(&mut batch, Topic::CanRx, now, can_frames_json(rx));
-        }
         events.clear();
         while let Some(e) = port.poll_events() {
             // Replay must feed the same bus events to the step.
@@ -281,10 +274,6 @@ pub fn run_virtual(
         for f in outputs.tx.iter().flatten() {
             port.send(f)?;
         }
-        if outputs.tx.iter().any(Option::is_some) {
-            let tx = outputs.tx.iter().flatten().map(|f| (now, f));
-            log(&mut batch, Topic::CanTx, now, can_frames_json(tx));
-        }
         let rec = outputs.record;
         if rec.phase == Phase::WaitAirspeed
             && (rec.target_airspeed_mps - tunnel_setpoint).abs() > 1e-9
@@ -292,7 +281,6 @@ pub fn run_virtual(
             tunnel_setpoint = rec.target_airspeed_mps;
             rig.set_tunnel_setpoint_mps(tunnel_setpoint);
         }
-        log(&mut batch, Topic::Tick, now, serde_json::to_vec(&rec)?);
         let mut finished = None;
         if let Some(obs) = observer.as_mut() {
             obs(&rec, outputs.event.as_ref());
@@ -325,7 +313,16 @@ pub fn run_virtual(
                 finished = Some((segment, label));
             }
         }
-        stage_ticks.push(StageTick { rec, finished });
+        stage_ticks.push(StageTick {
+            rec,
+            finished,
+            rx: arrivals
+                .iter()
+                .copied()
+                .zip(frames.iter().copied())
+                .collect(),
+            tx: outputs.tx.iter().flatten().map(|f| (now, *f)).collect(),
+        });
         // A batch every 32 ticks (125 ms of rig time): each hand-over wakes a thread, and
         // at 8 ticks the wake-ups showed in the profile.
         if tick.is_multiple_of(32) {
@@ -363,9 +360,11 @@ pub fn run_virtual(
     })
 }
 
-/// One tick as the predictor stage needs it.
+/// One tick as the predictor stage needs it (it packs the tick's blocks too).
 struct StageTick {
     rec: TickRecord,
+    rx: Vec<(u64, RawFrame)>,
+    tx: Vec<(u64, RawFrame)>,
     /// The point that ended at this tick, with its label.
     finished: Option<(u32, String)>,
 }
@@ -386,12 +385,15 @@ impl PredictorStage {
             .name("gustrig-predictor".into())
             .spawn(move || {
                 let mut results = Results::default();
+                let mut packer = Packer::new();
+                let mut last = Batch::new();
                 for (mut batch, ticks) in rx {
                     for t in ticks {
                         let pred = predictor.on_tick(&t.rec)?;
                         let now = t.rec.time_ns;
-                        let data = prediction_json(&pred, SESSION_SCHEMA_VERSION)?;
-                        log(&mut batch, Topic::Prediction, now, data);
+                        let rx = t.rx.iter().map(|(a, f)| (*a, f));
+                        let tx = t.tx.iter().map(|(a, f)| (*a, f));
+                        packer.push(&t.rec, rx, tx, Some(&pred), &mut batch);
                         results.on_tick(&t.rec, Some(&pred));
                         if let Some((segment, label)) = t.finished
                             && let Some(r) = results.finish_segment(segment, &label)
@@ -401,6 +403,8 @@ impl PredictorStage {
                     }
                     flush_batch(&h, &mut batch);
                 }
+                packer.finish(&mut last);
+                flush_batch(&h, &mut last);
                 Ok(results)
             })
             .map_err(|e| SessionError::Thread(e.to_string()))?;

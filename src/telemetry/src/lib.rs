@@ -5,15 +5,18 @@
 //! owned by one logger thread (`logger.rs`): `mcap::Writer` compresses in the caller's thread.
 
 pub mod can_records;
+pub mod columns;
 pub mod logger;
 pub mod messages;
 pub mod reader;
 pub mod recover;
 mod scan;
 pub mod schema;
+pub mod wire;
 pub mod writer;
 
 pub use can_records::{RecordError, can_frames_json, decode_can};
+pub use columns::{BLOCK_SCHEMA_NAME, Block, BlockError, Column, Encoding};
 pub use logger::{LogItem, Logger, LoggerHandle};
 pub use messages::{
     MessageRef, SessionMessages, read_messages, read_messages_bytes, visit_messages,

@@ -2,8 +2,9 @@
 
 /// Bumped whenever a channel's payload changes incompatibly; readers accept all earlier ones.
 /// 2: one `/can/rx` and one `/can/tx` message per tick (v1: one per frame), predictions at
-/// f32 precision.
-pub const SESSION_SCHEMA_VERSION: u32 = 2;
+/// f32 precision. 3: the four tick-rate topics carry one protobuf block per second of
+/// session (`columns.rs`) instead of a JSON message per tick; residuals are recomputed.
+pub const SESSION_SCHEMA_VERSION: u32 = 3;
 
 /// The version of sessions written before it was recorded in the metadata.
 pub const FIRST_SCHEMA_VERSION: u32 = 1;
@@ -47,6 +48,15 @@ impl Topic {
         }
     }
 
+    /// Carried as blocks (`gustrig.Block`, protobuf) from schema v3.
+    pub fn is_block(self) -> bool {
+        matches!(
+            self,
+            Topic::CanRx | Topic::CanTx | Topic::Tick | Topic::Prediction
+        )
+    }
+
+    /// The name of the per-tick record's JSON schema (what a block unpacks to).
     pub fn schema_name(self) -> &'static str {
         match self {
             Topic::CanRx | Topic::CanTx => "gustrig.CanFrames",
@@ -57,6 +67,7 @@ impl Topic {
         }
     }
 
+    /// The per-tick record's JSON schema (for v3 block topics: the unpacked form).
     pub fn schema(self) -> &'static str {
         match self {
             Topic::CanRx | Topic::CanTx => {

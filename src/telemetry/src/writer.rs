@@ -75,10 +75,24 @@ impl std::fmt::Debug for SessionWriter {
 }
 
 /// Closed chunks survive a crash; one per second of log time bounds the loss to about 1 s.
+/// The chunk closes after a prediction block, the last of a second's four blocks, so that a
+/// second's blocks share a chunk; any message two seconds on closes one too.
 const FLUSH_EVERY_NS: u64 = 1_000_000_000;
 
 impl SessionWriter {
+    /// A session in this build's layout: the tick-rate topics as one block per second.
     pub fn create(path: &Path, info: &SessionInfo) -> Result<Self, TelemetryError> {
+        Self::create_with(path, info, true)
+    }
+
+    /// A session with every topic as a JSON message per tick (the records a block unpacks
+    /// to): some six times larger, but each value plottable over time in Foxglove or
+    /// Lichtblick. `gustrig mcap unpack` writes these; readers take both.
+    pub fn create_per_tick(path: &Path, info: &SessionInfo) -> Result<Self, TelemetryError> {
+        Self::create_with(path, info, false)
+    }
+
+    fn create_with(path: &Path, info: &SessionInfo, blocks: bool) -> Result<Self, TelemetryError> {
         let p = path.display().to_string();
         let file = File::create(path).map_err(|source| TelemetryError::Io {
             path: p.clone(),
@@ -95,12 +109,21 @@ impl SessionWriter {
             .create(BufWriter::new(file))
             .map_err(mcap_err)?;
         let mut channels = BTreeMap::new();
+        let descriptor = crate::columns::descriptor_set();
         for t in Topic::ALL {
-            let sid = w
-                .add_schema(t.schema_name(), "jsonschema", t.schema().as_bytes())
-                .map_err(mcap_err)?;
+            let (sid, encoding) = if blocks && t.is_block() {
+                let sid = w
+                    .add_schema(crate::columns::BLOCK_SCHEMA_NAME, "protobuf", &descriptor)
+                    .map_err(mcap_err)?;
+                (sid, "protobuf")
+            } else {
+                let sid = w
+                    .add_schema(t.schema_name(), "jsonschema", t.schema().as_bytes())
+                    .map_err(mcap_err)?;
+                (sid, "json")
+            };
             let cid = w
-                .add_channel(sid, t.name(), "json", &BTreeMap::new())
+                .add_channel(sid, t.name(), encoding, &BTreeMap::new())
                 .map_err(mcap_err)?;
             channels.insert(t, cid);
         }
@@ -108,6 +131,10 @@ impl SessionWriter {
         meta.insert(
             "session_schema_version".into(),
             SESSION_SCHEMA_VERSION.to_string(),
+        );
+        meta.insert(
+            "session_layout".into(),
+            if blocks { "blocks" } else { "per-tick" }.into(),
         );
         w.write_metadata(&mcap::records::Metadata {
             name: "session".into(),
@@ -147,7 +174,8 @@ impl SessionWriter {
         })
     }
 
-    /// Writes one message; flushes (closes the chunk) once per second of log time.
+    /// Writes one message; flushes (closes the chunk) once per second of log time, after the
+    /// second's prediction block.
     pub fn write(
         &mut self,
         topic: Topic,
@@ -170,7 +198,10 @@ impl SessionWriter {
         }
         self.sequence = self.sequence.wrapping_add(1);
         *self.counts.entry(topic).or_default() += 1;
-        if log_time_ns >= self.last_flush_ns + FLUSH_EVERY_NS {
+        let due = log_time_ns >= self.last_flush_ns + FLUSH_EVERY_NS;
+        if (due && topic == Topic::Prediction)
+            || log_time_ns >= self.last_flush_ns + 2 * FLUSH_EVERY_NS
+        {
             self.last_flush_ns = log_time_ns;
             self.flush()?;
         }

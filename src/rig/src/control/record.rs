@@ -1,7 +1,7 @@
 //! What one control tick produces: the TickRecord (logged, replayed, compared bit for bit) and
 //! events. Plain `Copy` data so the step can emit it without allocating.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Channels of the DAQ node, in record order.
 pub const CHANNELS: [&str; 6] = [
@@ -14,7 +14,7 @@ pub const CHANNELS: [&str; 6] = [
 ];
 pub const N_CHANNELS: usize = CHANNELS.len();
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum SupervisorState {
     /// Excitation off, waiting for the operator to start (pre-arm checks run here).
@@ -33,7 +33,7 @@ pub enum SupervisorState {
     Complete,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
     #[default]
@@ -44,7 +44,7 @@ pub enum Phase {
     Prompt,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "trip")]
 pub enum Trip {
     ChannelStale {

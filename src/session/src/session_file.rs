@@ -1,0 +1,183 @@
+//! Reading a session whatever schema version wrote it: v3 block messages are unpacked into
+//! the per-tick messages v2 logged (blocks.rs), so replay and reports see one form. A block
+//! is told from a JSON message by its first byte (`{` for JSON; a protobuf field tag for a
+//! block), so mixed or recovered files read too.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use gustrig_rig::control::TickRecord;
+use gustrig_telemetry::{
+    Block, BlockError, MessageRef, SessionMessages, TelemetryError, Topic, read_messages,
+    visit_messages,
+};
+use thiserror::Error;
+
+use crate::blocks::{BLOCK_TICKS, frames_message, unpack_frames, unpack_predictions, unpack_ticks};
+
+#[derive(Debug, Error)]
+pub enum ReadError {
+    #[error(transparent)]
+    Telemetry(#[from] TelemetryError),
+    #[error("{path}: {topic} message at {log_time_ns} ns: {source}")]
+    Block {
+        path: String,
+        topic: String,
+        log_time_ns: u64,
+        source: BlockError,
+    },
+}
+
+fn is_block(data: &[u8]) -> bool {
+    data.first().is_some_and(|&b| b != b'{')
+}
+
+const UNPACKED: [Topic; 4] = [Topic::CanRx, Topic::CanTx, Topic::Tick, Topic::Prediction];
+
+/// Unpacks one message into per-tick ones; holds the last blocks' tick records, which the
+/// prediction blocks (logged after their tick block) need for their residuals.
+#[derive(Debug, Default)]
+pub struct Unpacker {
+    ticks: BTreeMap<u64, Vec<TickRecord>>,
+    out: Vec<(u64, Vec<u8>)>,
+}
+
+impl Unpacker {
+    /// Calls `emit(log_time_ns, data)` for each per-tick message `m` stands for (itself when
+    /// it is not a block).
+    pub fn unpack(
+        &mut self,
+        topic: &str,
+        log_time_ns: u64,
+        data: &[u8],
+        emit: &mut dyn FnMut(u64, &[u8]),
+    ) -> Result<(), BlockError> {
+        let Some(t) = UNPACKED.into_iter().find(|t| t.name() == topic) else {
+            emit(log_time_ns, data);
+            return Ok(());
+        };
+        if !is_block(data) {
+            emit(log_time_ns, data);
+            return Ok(());
+        }
+        let b = Block::decode(data)?;
+        self.out.clear();
+        match t {
+            Topic::Tick => {
+                let recs = unpack_ticks(&b)?;
+                for r in &recs {
+                    let json = serde_json::to_vec(r).map_err(|e| BlockError::Column {
+                        column: "tick".into(),
+                        what: e.to_string(),
+                    })?;
+                    self.out.push((r.time_ns, json));
+                }
+                self.ticks.insert(b.first_tick, recs);
+                // Predictions trail their ticks by one block at most; keep a few.
+                let keep_from = b.first_tick.saturating_sub(8 * BLOCK_TICKS);
+                self.ticks = self.ticks.split_off(&keep_from);
+            }
+            Topic::Prediction => {
+                let recs = self.ticks.get(&b.first_tick).map_or(&[][..], Vec::as_slice);
+                self.out = unpack_predictions(&b, recs)?;
+            }
+            _ => {
+                for (tick, frames) in unpack_frames(&b)? {
+                    self.out.push((
+                        tick * gustrig_rig::control::TICK_NS,
+                        frames_message(&frames),
+                    ));
+                }
+            }
+        }
+        for (t, d) in &self.out {
+            emit(*t, d);
+        }
+        Ok(())
+    }
+}
+
+/// A whole session in memory, grouped by topic, blocks unpacked.
+pub fn read_session(path: &Path) -> Result<SessionMessages, ReadError> {
+    let mut s = read_messages(path)?;
+    unpack_session(&mut s, &path.display().to_string())?;
+    Ok(s)
+}
+
+/// Unpacks the blocks of a session read with `read_messages` (`name` labels errors).
+pub fn unpack_session(s: &mut SessionMessages, name: &str) -> Result<(), ReadError> {
+    let mut u = Unpacker::default();
+    // Ticks first: the prediction blocks need them.
+    for t in UNPACKED {
+        let Some(msgs) = s.topics.remove(t.name()) else {
+            continue;
+        };
+        let mut out = Vec::with_capacity(msgs.len());
+        for (log_time_ns, data) in &msgs {
+            u.unpack(t.name(), *log_time_ns, data, &mut |lt, d| {
+                out.push((lt, d.to_vec()))
+            })
+            .map_err(|source| ReadError::Block {
+                path: name.to_owned(),
+                topic: t.name().to_owned(),
+                log_time_ns: *log_time_ns,
+                source,
+            })?;
+        }
+        s.topics.insert(t.name().to_owned(), out);
+        if t == Topic::Tick {
+            // Predictions may lag by more than the streaming window: keep every block here.
+            u.ticks.clear();
+            for (_, data) in &msgs {
+                if is_block(data)
+                    && let Ok(b) = Block::decode(data)
+                    && let Ok(recs) = unpack_ticks(&b)
+                {
+                    u.ticks.insert(b.first_tick, recs);
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Calls `visit` for every per-tick message of a complete session (blocks unpacked as they
+/// come), `progress(done, total)` with the bytes scanned; returns the session metadata.
+pub fn visit_session(
+    path: &Path,
+    visit: &mut dyn FnMut(MessageRef<'_>),
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<BTreeMap<String, String>, ReadError> {
+    let mut u = Unpacker::default();
+    let mut failed: Option<ReadError> = None;
+    let name = path.display().to_string();
+    let metadata = visit_messages(
+        path,
+        &mut |m| {
+            if failed.is_some() {
+                return;
+            }
+            let topic = m.topic;
+            let r = u.unpack(topic, m.log_time_ns, m.data, &mut |log_time_ns, data| {
+                visit(MessageRef {
+                    topic,
+                    log_time_ns,
+                    data,
+                })
+            });
+            if let Err(source) = r {
+                failed = Some(ReadError::Block {
+                    path: name.clone(),
+                    topic: topic.to_owned(),
+                    log_time_ns: m.log_time_ns,
+                    source,
+                });
+            }
+        },
+        progress,
+    )?;
+    match failed {
+        Some(e) => Err(e),
+        None => Ok(metadata),
+    }
+}
