@@ -14,8 +14,11 @@ bin=target/release/gustrig
 secs() { local t0 t1; t0=$(date +%s.%N); "$@" >/dev/null; t1=$(date +%s.%N); echo "$t1 - $t0" | bc -l; }
 
 echo "== ten minutes of rig time, virtual clock"
-w=$(secs "$bin" run --plan rig-config/plans/ten-minutes.toml --out "$out/ten.mcap")
-rig_s=$("$bin" mcap info "$out/ten.mcap" --json | python3 -c 'import json,sys; d=json.load(sys.stdin); c=[c for c in d["channels"] if c["topic"]=="/controller/tick"][0]; print((c["last_log_time_ns"]-c["first_log_time_ns"])/1e9)')
+t0=$(date +%s.%N)
+said=$("$bin" run --plan rig-config/plans/ten-minutes.toml --out "$out/ten.mcap")
+w=$(echo "$(date +%s.%N) - $t0" | bc -l)
+# The run's last line: "session: FILE (N ticks, S s rig time, W s wall)".
+rig_s=$(sed -n 's/.*ticks, \([0-9.]*\) s rig time.*/\1/p' <<<"$said" | tail -1)
 bytes=$(stat -c %s "$out/ten.mcap")
 printf 'wall %.2f s for %.1f s of rig time: %.0fx real time\n' "$w" "$rig_s" "$(echo "$rig_s / $w" | bc -l)"
 printf 'log %.1f MB: %.0f MB per hour of session\n' "$(echo "$bytes / 1000000" | bc -l)" "$(echo "$bytes / 1000000 * 3600 / $rig_s" | bc -l)"

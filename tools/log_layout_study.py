@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
-"""What a session log would weigh in other layouts: reads a gustrig session (schema v1 or
-v2), re-lays its tick-rate data out in candidate encodings, compresses them as the writer
+"""What a session log would weigh in other layouts: reads a gustrig session in the per-tick
+layout (schema v1 or v2, or a v3 session unpacked with `gustrig mcap unpack`), re-lays its
+tick-rate data out in candidate encodings, compresses them as the writer
 does (zstd, one chunk per second of log time), adds MCAP's uncompressed 16-byte message
 index entry per message, and prints MB per hour of session for each.
 
-It is the reasoning behind schema v2 and behind the issue note on the 50 MB/h target:
+It is the reasoning behind schema v2 and v3 (v3's columnar blocks measure about 40 MB/h on
+the ten-minute plan, against 244 for v2):
 
     python3 tools/log_layout_study.py session.mcap
 

@@ -107,6 +107,7 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
     );
     let metadata = visit_session(
         path,
+        &[Topic::Tick, Topic::Prediction, Topic::PointResult],
         &mut |m| {
             if m.topic == tick_t {
                 match serde_json::from_slice::<Tick>(m.data) {

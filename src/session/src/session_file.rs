@@ -141,29 +141,40 @@ pub fn unpack_session(s: &mut SessionMessages, name: &str) -> Result<(), ReadErr
     Ok(())
 }
 
-/// Calls `visit` for every per-tick message of a complete session (blocks unpacked as they
-/// come), `progress(done, total)` with the bytes scanned; returns the session metadata.
+/// Calls `visit` for every per-tick message on `topics` of a complete session (blocks
+/// unpacked as they come; those of other topics are not even decoded), `progress(done,
+/// total)` with the bytes scanned; returns the session metadata. Predictions need their
+/// tick blocks: asking for `Prediction` unpacks `Tick` too.
 pub fn visit_session(
     path: &Path,
+    topics: &[Topic],
     visit: &mut dyn FnMut(MessageRef<'_>),
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<BTreeMap<String, String>, ReadError> {
+    let wanted: Vec<&str> = topics.iter().map(|t| t.name()).collect();
+    let needed = |topic: &str| {
+        wanted.contains(&topic)
+            || (topic == Topic::Tick.name() && wanted.contains(&Topic::Prediction.name()))
+    };
     let mut u = Unpacker::default();
     let mut failed: Option<ReadError> = None;
     let name = path.display().to_string();
     let metadata = visit_messages(
         path,
         &mut |m| {
-            if failed.is_some() {
+            if failed.is_some() || !needed(m.topic) {
                 return;
             }
             let topic = m.topic;
+            let deliver = wanted.contains(&topic);
             let r = u.unpack(topic, m.log_time_ns, m.data, &mut |log_time_ns, data| {
-                visit(MessageRef {
-                    topic,
-                    log_time_ns,
-                    data,
-                })
+                if deliver {
+                    visit(MessageRef {
+                        topic,
+                        log_time_ns,
+                        data,
+                    })
+                }
             });
             if let Err(source) = r {
                 failed = Some(ReadError::Block {
