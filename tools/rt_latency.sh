@@ -43,4 +43,11 @@ echo "gustrig loop (SCHED_FIFO $prio via chrt, exit $code):"
 grep -E "tick lateness|interlock|CPU" "$tmp/run.txt" || cat "$tmp/run.txt"
 echo "cyclictest -m -p$prio -i3906 over the same period:"
 tail -n 3 "$tmp/cyclic.txt"
+ticks=$(sed -n 's/^session: .* (\([0-9]*\) ticks,.*/\1/p' "$tmp/run.txt" | tail -1)
+if [ -n "$ticks" ] && [ -f "$tmp/rt.mcap" ]; then
+    rig_s=$(echo "$ticks / 256" | bc -l)
+    bytes=$(stat -c %s "$tmp/rt.mcap")
+    printf 'log %.2f MB for %.1f s: %.0f MB per hour of session\n' \
+        "$(echo "$bytes / 1000000" | bc -l)" "$rig_s" "$(echo "$bytes / 1000000 * 3600 / $rig_s" | bc -l)"
+fi
 rm -rf "$tmp"

@@ -172,15 +172,23 @@ fn tick_block(recs: &[TickRecord]) -> Block {
     b
 }
 
-/// Frames as columns: per tick their number, per frame the offset of its time from the
-/// tick's, id and length, and the data transposed by byte position, each byte as the
-/// difference from the same byte of the previous frame with the same id (counters and
+/// The coarsest unit dividing every frame time of a block: virtual-bus times are multiples
+/// of 250 ns, real-clock ones of 1 µs (the runner's resolution), so they cost no digits.
+const TIME_UNITS_NS: [u64; 4] = [1000, 250, 10, 1];
+
+/// Frames as columns: per tick their number, per frame its time (in the block's
+/// `time_unit_ns`, from its tick's), id and length, and the data transposed by byte position, each byte as
+/// the difference from the same byte of the previous frame with the same id (counters and
 /// slowly moving values become runs that compress to nothing).
 fn frames_block(first_tick: u64, n: u32, frames: &[(u32, u64, RawFrame)]) -> Block {
     let mut per_tick = vec![0i64; n as usize];
     for (i, _, _) in frames {
         per_tick[*i as usize] += 1;
     }
+    let unit = TIME_UNITS_NS
+        .into_iter()
+        .find(|u| frames.iter().all(|(_, t, _)| t.is_multiple_of(*u)))
+        .unwrap_or(1);
     let tick_time = |i: u32| (first_tick + u64::from(i)) * TICK_NS;
     let mut data = Vec::with_capacity(frames.len() * 8);
     let mut prev: Vec<(u16, [u8; 8])> = Vec::new();
@@ -207,11 +215,13 @@ fn frames_block(first_tick: u64, n: u32, frames: &[(u32, u64, RawFrame)]) -> Blo
         dictionary: Vec::new(),
         columns: vec![
             Column::ints("frames", per_tick),
+            Column::ints("time_unit_ns", [unit as i64]),
+            // From the tick's time, in whole units (the tick's own time rounded down).
             Column::ints(
-                "offset_ns",
-                frames
-                    .iter()
-                    .map(|(i, t, _)| (*t as i64).wrapping_sub(tick_time(*i) as i64)),
+                "offset",
+                frames.iter().map(|(i, t, _)| {
+                    ((t / unit) as i64).wrapping_sub((tick_time(*i) / unit) as i64)
+                }),
             ),
             Column::ints("id", frames.iter().map(|(_, _, f)| i64::from(f.id()))),
             Column::ints("dlc", frames.iter().map(|(_, _, f)| f.data().len() as i64)),
@@ -373,7 +383,17 @@ pub fn unpack_frames(b: &Block) -> Result<Vec<TickFrames>, BlockError> {
         what: "negative or implausibly many frames".into(),
     })?;
     let col = |name: &str| b.column(name).and_then(|c| c.to_ints(total));
-    let (offsets, ids, dlcs) = (col("offset_ns")?, col("id")?, col("dlc")?);
+    let (offsets, ids, dlcs) = (col("offset")?, col("id")?, col("dlc")?);
+    let unit = b
+        .column("time_unit_ns")
+        .and_then(|c| c.to_ints(1))?
+        .first()
+        .copied()
+        .filter(|&u| u >= 1)
+        .ok_or_else(|| BlockError::Column {
+            column: "time_unit_ns".into(),
+            what: "expected one positive unit".into(),
+        })? as u64;
     let data = &b.column("data")?.bytes;
     let bad = |column: &str, what: String| BlockError::Column {
         column: column.into(),
@@ -425,7 +445,7 @@ pub fn unpack_frames(b: &Block) -> Result<Vec<TickFrames>, BlockError> {
         let mut fs = Vec::with_capacity(k as usize);
         for _ in 0..k {
             let (id, dlc, bytes) = frames[j];
-            let t = (tick * TICK_NS).wrapping_add_signed(offsets[j]);
+            let t = ((tick * TICK_NS / unit).wrapping_add_signed(offsets[j])).wrapping_mul(unit);
             let f = RawFrame::new(id, &bytes[..dlc])
                 .map_err(|e| bad("data", format!("frame {j}: {e}")))?;
             fs.push((t, f));

@@ -223,12 +223,13 @@ pub fn run_realtime(
                 for e in shell_events(&item, &segments) {
                     feed.event(e);
                 }
-                // log_time is the tick that consumed the frames (replay feeds them to that
-                // tick); each frame keeps its arrival time.
+                // Each frame keeps its arrival time, to the microsecond as SocketCAN stamps
+                // them: the host's nanoseconds past that are scheduling noise, and were a
+                // tenth of the log. Replay feeds frames by tick, never by time.
                 let rx = item
                     .rx
                     .iter()
-                    .filter_map(|(t, f)| f.as_ref().map(|f| (*t, f)));
+                    .filter_map(|(t, f)| f.as_ref().map(|f| (*t - *t % 1000, f)));
                 let tx = item.tx.iter().flatten().map(|f| (item.now_ns, f));
                 packer.push(&rec, rx, tx, pred.as_ref(), &mut blocks);
                 if !blocks.is_empty() {

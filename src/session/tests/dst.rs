@@ -157,6 +157,45 @@ impl Checker {
     }
 }
 
+/// No silent log gaps: every tick the loop ran is in the log (blocks unpacked), in order,
+/// each with its prediction and its frames sent.
+fn log_is_whole(path: &std::path::Path, ticks: u64) -> Result<(), String> {
+    let s = gustrig_session::read_session(path).map_err(|e| e.to_string())?;
+    let tick_of = |d: &[u8]| -> Option<u64> {
+        serde_json::from_slice::<serde_json::Value>(d).ok()?["tick"].as_u64()
+    };
+    let logged: Vec<Option<u64>> = s
+        .topic("/controller/tick")
+        .iter()
+        .map(|(_, d)| tick_of(d))
+        .collect();
+    if logged.len() as u64 != ticks {
+        return Err(format!("{} TickRecords for {ticks} ticks", logged.len()));
+    }
+    if let Some(k) = (0..ticks).find(|&k| logged[k as usize] != Some(k)) {
+        return Err(format!("tick {k} logged as {:?}", logged[k as usize]));
+    }
+    let preds = s.topic("/predictor/prediction");
+    if preds.len() as u64 != ticks
+        || preds
+            .iter()
+            .enumerate()
+            .any(|(k, (_, d))| tick_of(d) != Some(k as u64))
+    {
+        return Err(format!(
+            "{} predictions for {ticks} ticks, or out of order",
+            preds.len()
+        ));
+    }
+    if s.topic("/can/tx").len() as u64 != ticks {
+        return Err(format!(
+            "{} ticks with frames sent, of {ticks}",
+            s.topic("/can/tx").len()
+        ));
+    }
+    Ok(())
+}
+
 #[test]
 fn twenty_seeds_with_random_faults_keep_every_invariant() {
     let cfg = RigConfig::load(&root().join("rig-config/duke-hale.toml")).expect("rig");
@@ -189,6 +228,9 @@ fn twenty_seeds_with_random_faults_keep_every_invariant() {
             Ok(o) => {
                 if o.trip.is_some() {
                     tripped += 1;
+                }
+                if let Err(gap) = log_is_whole(&out, o.ticks) {
+                    failures.push(format!("seed {seed}: log: {gap}\n{text}"));
                 }
                 if !matches!(
                     o.final_state,

@@ -104,6 +104,9 @@ impl SessionWriter {
         };
         let mut w = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            // Level 9 takes some 1.5 % off the default's size for a few percent more logger
+            // CPU (higher levels gain nothing on these columns).
+            .compression_level(9)
             .chunk_size(Some(1 << 20))
             .profile("gustrig")
             .create(BufWriter::new(file))

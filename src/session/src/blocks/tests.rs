@@ -1,4 +1,5 @@
 use super::*;
+
 use gustrig_rig::control::record::{Phase, SupervisorState, Trip};
 use proptest::prelude::*;
 
