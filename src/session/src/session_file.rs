@@ -107,36 +107,58 @@ pub fn read_session(path: &Path) -> Result<SessionMessages, ReadError> {
 /// Unpacks the blocks of a session read with `read_messages` (`name` labels errors).
 pub fn unpack_session(s: &mut SessionMessages, name: &str) -> Result<(), ReadError> {
     let mut u = Unpacker::default();
-    // Ticks first: the prediction blocks need them.
-    for t in UNPACKED {
-        let Some(msgs) = s.topics.remove(t.name()) else {
-            continue;
+    let mut take = |t: Topic| s.topics.remove(t.name()).unwrap_or_default();
+    let (rx, tx, ticks, preds) = (
+        take(Topic::CanRx),
+        take(Topic::CanTx),
+        take(Topic::Tick),
+        take(Topic::Prediction),
+    );
+    // Tick and prediction blocks in log-time order, a tick block before the prediction
+    // block of its second (as the file has them), so the unpacker's window of tick records
+    // is all a prediction block needs, however long the session.
+    let mut order: Vec<(u64, u8, Topic, usize)> = Vec::with_capacity(ticks.len() + preds.len());
+    order.extend(
+        ticks
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (m.0, 0, Topic::Tick, i)),
+    );
+    order.extend(
+        preds
+            .iter()
+            .enumerate()
+            .map(|(i, m)| (m.0, 1, Topic::Prediction, i)),
+    );
+    order.sort_by_key(|&(lt, rank, _, i)| (lt, rank, i));
+    let mut out: BTreeMap<Topic, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
+    let mut unpack = |u: &mut Unpacker, t: Topic, (lt, data): &(u64, Vec<u8>)| {
+        let sink = out.entry(t).or_default();
+        u.unpack(t.name(), *lt, data, &mut |lt, d| {
+            sink.push((lt, d.to_vec()))
+        })
+        .map_err(|source| ReadError::Block {
+            path: name.to_owned(),
+            topic: t.name().to_owned(),
+            log_time_ns: *lt,
+            source,
+        })
+    };
+    for (_, _, t, i) in order {
+        let m = if t == Topic::Tick {
+            &ticks[i]
+        } else {
+            &preds[i]
         };
-        let mut out = Vec::with_capacity(msgs.len());
-        for (log_time_ns, data) in &msgs {
-            u.unpack(t.name(), *log_time_ns, data, &mut |lt, d| {
-                out.push((lt, d.to_vec()))
-            })
-            .map_err(|source| ReadError::Block {
-                path: name.to_owned(),
-                topic: t.name().to_owned(),
-                log_time_ns: *log_time_ns,
-                source,
-            })?;
+        unpack(&mut u, t, m)?;
+    }
+    for (t, msgs) in [(Topic::CanRx, &rx), (Topic::CanTx, &tx)] {
+        for m in msgs {
+            unpack(&mut u, t, m)?;
         }
-        s.topics.insert(t.name().to_owned(), out);
-        if t == Topic::Tick {
-            // Predictions may lag by more than the streaming window: keep every block here.
-            u.ticks.clear();
-            for (_, data) in &msgs {
-                if is_block(data)
-                    && let Ok(b) = Block::decode(data)
-                    && let Ok(recs) = unpack_ticks(&b)
-                {
-                    u.ticks.insert(b.first_tick, recs);
-                }
-            }
-        }
+    }
+    for (t, msgs) in out {
+        s.topics.insert(t.name().to_owned(), msgs);
     }
     Ok(())
 }
