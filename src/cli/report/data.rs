@@ -5,7 +5,7 @@ use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 use anyhow::{Context, anyhow};
-use gustrig_session::visit_session;
+use gustrig_session::{SessionItem, visit_session_items};
 use gustrig_telemetry::Topic;
 use serde::Deserialize;
 
@@ -105,10 +105,24 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
         Topic::Prediction.name(),
         Topic::PointResult.name(),
     );
-    let metadata = visit_session(
+    let metadata = visit_session_items(
         path,
         &[Topic::Tick, Topic::Prediction, Topic::PointResult],
-        &mut |m| {
+        &mut |item| {
+            let m = match item {
+                // From a block: typed, no JSON round trip.
+                SessionItem::Tick(r) => {
+                    if r.recording {
+                        ticks.push((r.tick, r.segment, first_n(&r.values), r.gust_frequency_hz));
+                    }
+                    return;
+                }
+                SessionItem::Prediction(p) => {
+                    predictions.insert(p.tick, p.predicted.map(f64::from));
+                    return;
+                }
+                SessionItem::Message(m) => m,
+            };
             if m.topic == tick_t {
                 match serde_json::from_slice::<Tick>(m.data) {
                     Ok(t) if t.values.len() >= N => {

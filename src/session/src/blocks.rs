@@ -458,12 +458,44 @@ pub fn unpack_frames(b: &Block) -> Result<Vec<TickFrames>, BlockError> {
     Ok(out)
 }
 
-/// The per-tick prediction records of a prediction block, as v3 spells them, with
-/// residuals from the tick block's measured values (`ticks`: the records of the same range).
-pub fn unpack_predictions(
+/// A prediction as a v3 block stores it, with the measured values of its tick (from which
+/// its residual is computed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StoredPrediction {
+    pub tick: u64,
+    pub time_ns: u64,
+    pub predicted: [f32; PREDICTED_CHANNELS],
+    pub gust_angle_rad: f32,
+    pub late: bool,
+    pub measured: [f64; PREDICTED_CHANNELS],
+}
+
+impl StoredPrediction {
+    /// The per-tick record v3 unpacks to.
+    pub fn json(&self) -> Result<Vec<u8>, BlockError> {
+        let mut json = Vec::with_capacity(200);
+        v3_prediction_json(
+            &mut json,
+            self.tick,
+            &self.predicted,
+            self.gust_angle_rad,
+            self.late,
+            &self.measured,
+        )
+        .map_err(|e| BlockError::Column {
+            column: "predicted".into(),
+            what: e.to_string(),
+        })?;
+        Ok(json)
+    }
+}
+
+/// The predictions of a prediction block (`ticks`: the records of the same range, for the
+/// measured values and times).
+pub fn unpack_prediction_values(
     b: &Block,
     ticks: &[TickRecord],
-) -> Result<Vec<(u64, Vec<u8>)>, BlockError> {
+) -> Result<Vec<StoredPrediction>, BlockError> {
     let n = b.count as usize;
     let ints = |name: &str| b.column(name).and_then(|c| c.to_ints(n));
     let (present, late) = (ints("present")?, ints("late")?);
@@ -472,31 +504,42 @@ pub fn unpack_predictions(
         predicted.push(ints(&format!("predicted.{c}"))?);
     }
     let gust = ints("gust_angle_rad")?;
-    let mut out = Vec::new();
+    let first = ticks.first().map_or(0, |r| r.tick);
+    let mut out = Vec::with_capacity(n);
     for k in 0..n {
         if present[k] == 0 {
             continue;
         }
         let tick = b.first_tick + k as u64;
-        let rec = ticks
-            .iter()
-            .find(|r| r.tick == tick)
+        let rec = tick
+            .checked_sub(first)
+            .and_then(|i| ticks.get(usize::try_from(i).ok()?))
+            .filter(|r| r.tick == tick)
             .ok_or_else(|| BlockError::Column {
                 column: "present".into(),
                 what: format!("a prediction for tick {tick}, which has no tick record"),
             })?;
-        let p: [f32; PREDICTED_CHANNELS] = std::array::from_fn(|c| v3_value(c, predicted[c][k]));
-        let g = v3_value(PREDICTED_CHANNELS, gust[k]);
-        let mut json = Vec::with_capacity(200);
-        v3_prediction_json(&mut json, tick, &p, g, late[k] != 0, &rec.values).map_err(|e| {
-            BlockError::Column {
-                column: "predicted".into(),
-                what: e.to_string(),
-            }
-        })?;
-        out.push((rec.time_ns, json));
+        out.push(StoredPrediction {
+            tick,
+            time_ns: rec.time_ns,
+            predicted: std::array::from_fn(|c| v3_value(c, predicted[c][k])),
+            gust_angle_rad: v3_value(PREDICTED_CHANNELS, gust[k]),
+            late: late[k] != 0,
+            measured: std::array::from_fn(|c| rec.values[c]),
+        });
     }
     Ok(out)
+}
+
+/// The per-tick prediction records of a prediction block, as v3 spells them.
+pub fn unpack_predictions(
+    b: &Block,
+    ticks: &[TickRecord],
+) -> Result<Vec<(u64, Vec<u8>)>, BlockError> {
+    unpack_prediction_values(b, ticks)?
+        .iter()
+        .map(|p| Ok((p.time_ns, p.json()?)))
+        .collect()
 }
 
 /// The v2-form messages of one tick's frames.

@@ -13,7 +13,10 @@ use gustrig_telemetry::{
 };
 use thiserror::Error;
 
-use crate::blocks::{BLOCK_TICKS, frames_message, unpack_frames, unpack_predictions, unpack_ticks};
+use crate::blocks::{
+    BLOCK_TICKS, StoredPrediction, frames_message, unpack_frames, unpack_prediction_values,
+    unpack_ticks,
+};
 
 #[derive(Debug, Error)]
 pub enum ReadError {
@@ -34,12 +37,20 @@ fn is_block(data: &[u8]) -> bool {
 
 const UNPACKED: [Topic; 4] = [Topic::CanRx, Topic::CanTx, Topic::Tick, Topic::Prediction];
 
+/// One per-tick item for a typed visitor: what a block holds, without the detour through
+/// JSON; anything else (events, results, per-tick JSON of any version) as logged.
+#[derive(Debug, Clone, Copy)]
+pub enum SessionItem<'a> {
+    Message(MessageRef<'a>),
+    Tick(&'a TickRecord),
+    Prediction(&'a StoredPrediction),
+}
+
 /// Unpacks one message into per-tick ones; holds the last blocks' tick records, which the
 /// prediction blocks (logged after their tick block) need for their residuals.
 #[derive(Debug, Default)]
 pub struct Unpacker {
     ticks: BTreeMap<u64, Vec<TickRecord>>,
-    out: Vec<(u64, Vec<u8>)>,
 }
 
 impl Unpacker {
@@ -52,25 +63,51 @@ impl Unpacker {
         data: &[u8],
         emit: &mut dyn FnMut(u64, &[u8]),
     ) -> Result<(), BlockError> {
-        let Some(t) = UNPACKED.into_iter().find(|t| t.name() == topic) else {
-            emit(log_time_ns, data);
+        let mut failed = None;
+        self.unpack_items(topic, log_time_ns, data, &mut |item| {
+            let json = match item {
+                SessionItem::Message(m) => return emit(m.log_time_ns, m.data),
+                SessionItem::Tick(r) => {
+                    serde_json::to_vec(r)
+                        .map(|j| (r.time_ns, j))
+                        .map_err(|e| BlockError::Column {
+                            column: "tick".into(),
+                            what: e.to_string(),
+                        })
+                }
+                SessionItem::Prediction(p) => p.json().map(|j| (p.time_ns, j)),
+            };
+            match json {
+                Ok((t, j)) => emit(t, &j),
+                Err(e) => failed = Some(e),
+            }
+        })?;
+        failed.map_or(Ok(()), Err)
+    }
+
+    /// As [`Unpacker::unpack`], handing block contents over typed.
+    pub fn unpack_items(
+        &mut self,
+        topic: &str,
+        log_time_ns: u64,
+        data: &[u8],
+        emit: &mut dyn FnMut(SessionItem<'_>),
+    ) -> Result<(), BlockError> {
+        let t = UNPACKED.into_iter().find(|t| t.name() == topic);
+        let (Some(t), true) = (t, is_block(data)) else {
+            emit(SessionItem::Message(MessageRef {
+                topic,
+                log_time_ns,
+                data,
+            }));
             return Ok(());
         };
-        if !is_block(data) {
-            emit(log_time_ns, data);
-            return Ok(());
-        }
         let b = Block::decode(data)?;
-        self.out.clear();
         match t {
             Topic::Tick => {
                 let recs = unpack_ticks(&b)?;
                 for r in &recs {
-                    let json = serde_json::to_vec(r).map_err(|e| BlockError::Column {
-                        column: "tick".into(),
-                        what: e.to_string(),
-                    })?;
-                    self.out.push((r.time_ns, json));
+                    emit(SessionItem::Tick(r));
                 }
                 self.ticks.insert(b.first_tick, recs);
                 // Predictions trail their ticks by one block at most; keep a few.
@@ -79,19 +116,20 @@ impl Unpacker {
             }
             Topic::Prediction => {
                 let recs = self.ticks.get(&b.first_tick).map_or(&[][..], Vec::as_slice);
-                self.out = unpack_predictions(&b, recs)?;
+                for p in &unpack_prediction_values(&b, recs)? {
+                    emit(SessionItem::Prediction(p));
+                }
             }
             _ => {
                 for (tick, frames) in unpack_frames(&b)? {
-                    self.out.push((
-                        tick * gustrig_rig::control::TICK_NS,
-                        frames_message(&frames),
-                    ));
+                    let data = frames_message(&frames);
+                    emit(SessionItem::Message(MessageRef {
+                        topic,
+                        log_time_ns: tick * gustrig_rig::control::TICK_NS,
+                        data: &data,
+                    }));
                 }
             }
-        }
-        for (t, d) in &self.out {
-            emit(*t, d);
         }
         Ok(())
     }
@@ -173,6 +211,58 @@ pub fn visit_session(
     visit: &mut dyn FnMut(MessageRef<'_>),
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<BTreeMap<String, String>, ReadError> {
+    let mut failed = None;
+    let metadata = visit_session_items(
+        path,
+        topics,
+        &mut |item| {
+            let (topic, json) = match item {
+                SessionItem::Message(m) => return visit(m),
+                SessionItem::Tick(r) => (
+                    Topic::Tick,
+                    serde_json::to_vec(r).map_err(|e| e.to_string()),
+                ),
+                SessionItem::Prediction(p) => {
+                    (Topic::Prediction, p.json().map_err(|e| e.to_string()))
+                }
+            };
+            let t = match item {
+                SessionItem::Tick(r) => r.time_ns,
+                SessionItem::Prediction(p) => p.time_ns,
+                SessionItem::Message(m) => m.log_time_ns,
+            };
+            match json {
+                Ok(data) => visit(MessageRef {
+                    topic: topic.name(),
+                    log_time_ns: t,
+                    data: &data,
+                }),
+                Err(e) => {
+                    failed.get_or_insert(ReadError::Block {
+                        path: path.display().to_string(),
+                        topic: topic.name().into(),
+                        log_time_ns: t,
+                        source: BlockError::Column {
+                            column: "record".into(),
+                            what: e,
+                        },
+                    });
+                }
+            }
+        },
+        progress,
+    )?;
+    failed.map_or(Ok(metadata), Err)
+}
+
+/// As [`visit_session`], with block contents handed over typed (no JSON detour): what a
+/// long report reads through.
+pub fn visit_session_items(
+    path: &Path,
+    topics: &[Topic],
+    visit: &mut dyn FnMut(SessionItem<'_>),
+    progress: &mut dyn FnMut(u64, u64),
+) -> Result<BTreeMap<String, String>, ReadError> {
     let wanted: Vec<&str> = topics.iter().map(|t| t.name()).collect();
     let needed = |topic: &str| {
         wanted.contains(&topic)
@@ -189,13 +279,9 @@ pub fn visit_session(
             }
             let topic = m.topic;
             let deliver = wanted.contains(&topic);
-            let r = u.unpack(topic, m.log_time_ns, m.data, &mut |log_time_ns, data| {
+            let r = u.unpack_items(topic, m.log_time_ns, m.data, &mut |item| {
                 if deliver {
-                    visit(MessageRef {
-                        topic,
-                        log_time_ns,
-                        data,
-                    })
+                    visit(item)
                 }
             });
             if let Err(source) = r {

@@ -196,3 +196,27 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn typed_items_are_the_records_the_json_spells() {
+    let msgs = pack(0..300, &|k| k == 7);
+    let (mut typed, mut json) = (Vec::new(), Vec::new());
+    let (mut u, mut v) = (crate::Unpacker::default(), crate::Unpacker::default());
+    for (t, lt, d) in &msgs {
+        u.unpack_items(t.name(), *lt, d, &mut |item| match item {
+            crate::SessionItem::Tick(r) => {
+                typed.push((r.time_ns, serde_json::to_vec(r).expect("json")));
+            }
+            crate::SessionItem::Prediction(p) => {
+                assert_eq!(p.measured[..], record(p.tick).values[..PREDICTED_CHANNELS]);
+                typed.push((p.time_ns, p.json().expect("json")));
+            }
+            crate::SessionItem::Message(m) => typed.push((m.log_time_ns, m.data.to_vec())),
+        })
+        .expect("typed");
+        v.unpack(t.name(), *lt, d, &mut |lt, d| json.push((lt, d.to_vec())))
+            .expect("json");
+    }
+    assert_eq!(typed.len(), 300 * 4 - 1);
+    assert_eq!(typed, json);
+}
