@@ -109,6 +109,16 @@ fn quickstart_completes_and_logs_every_channel() {
         flat.to_str().expect("utf8"),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = gustrig(&[
+        "mcap",
+        "unpack",
+        out.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("is the session itself"), "{err}");
     let f = info(&flat);
     assert_eq!(f["metadata"]["session_layout"], "per-tick");
     let tick_ch = channel(&f, "/controller/tick");

@@ -99,6 +99,12 @@ pub fn run(c: McapCommand) -> CmdResult {
                     secs(c.last_log_time_ns)
                 );
             }
+            if s.metadata.get("session_layout").map(String::as_str) == Some("blocks") {
+                println!(
+                    "tick-rate topics hold one gustrig.Block (256 ticks) per second; \
+                     `gustrig mcap unpack` writes a message per tick for plotting"
+                );
+            }
             println!("attachments: {}", s.attachments.join(", "));
             for (k, v) in &s.metadata {
                 println!("  {k} = {v}");

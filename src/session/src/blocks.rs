@@ -441,11 +441,12 @@ pub fn unpack_frames(b: &Block) -> Result<Vec<TickFrames>, BlockError> {
     let mut out = Vec::new();
     let mut j = 0usize;
     for (i, &k) in per_tick.iter().enumerate() {
-        let tick = b.first_tick + i as u64;
+        let tick = b.first_tick.wrapping_add(i as u64);
         let mut fs = Vec::with_capacity(k as usize);
         for _ in 0..k {
             let (id, dlc, bytes) = frames[j];
-            let t = ((tick * TICK_NS / unit).wrapping_add_signed(offsets[j])).wrapping_mul(unit);
+            let t = ((tick.wrapping_mul(TICK_NS) / unit).wrapping_add_signed(offsets[j]))
+                .wrapping_mul(unit);
             let f = RawFrame::new(id, &bytes[..dlc])
                 .map_err(|e| bad("data", format!("frame {j}: {e}")))?;
             fs.push((t, f));
@@ -510,7 +511,7 @@ pub fn unpack_prediction_values(
         if present[k] == 0 {
             continue;
         }
-        let tick = b.first_tick + k as u64;
+        let tick = b.first_tick.wrapping_add(k as u64);
         let rec = tick
             .checked_sub(first)
             .and_then(|i| ticks.get(usize::try_from(i).ok()?))

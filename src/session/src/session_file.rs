@@ -125,7 +125,7 @@ impl Unpacker {
                     let data = frames_message(&frames);
                     emit(SessionItem::Message(MessageRef {
                         topic,
-                        log_time_ns: tick * gustrig_rig::control::TICK_NS,
+                        log_time_ns: tick.wrapping_mul(gustrig_rig::control::TICK_NS),
                         data: &data,
                     }));
                 }
