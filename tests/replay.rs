@@ -262,3 +262,80 @@ fn verify_compares_predictions_bitwise_only_under_the_same_model_numerics() {
         "{err}"
     );
 }
+
+/// A damaged block (a well-formed MCAP message whose protobuf is cut short, or whose column
+/// lies about its length) is bad input to every reader: exit 2 naming the file, topic, log
+/// time and what is wrong; never a panic.
+#[test]
+fn a_damaged_block_is_bad_input_naming_topic_time_and_column() {
+    use gustrig_telemetry::{Block, SessionInfo, SessionWriter, Topic, read_messages};
+    let dir = common::scratch("replay-damaged-block");
+    let plan = dir.join("plan.toml");
+    std::fs::write(&plan, PLAN).expect("plan");
+    let session = dir.join("s.mcap");
+    let o = gustrig(&[
+        "run",
+        "--plan",
+        plan.to_str().expect("utf8"),
+        "--out",
+        session.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = read_messages(&session).expect("raw messages");
+    for (case, damage) in [
+        (
+            "truncated",
+            &(|d: &mut Vec<u8>| d.truncate(d.len() / 2)) as &dyn Fn(&mut Vec<u8>),
+        ),
+        ("short column", &|d: &mut Vec<u8>| {
+            let mut b = Block::decode(d).expect("block");
+            b.count += 1;
+            *d = b.encode();
+        }),
+    ] {
+        let bad = dir.join(format!("{}.mcap", case.replace(' ', "-")));
+        let mut w = SessionWriter::create(
+            &bad,
+            &SessionInfo {
+                entries: s.metadata.clone(),
+            },
+        )
+        .expect("create");
+        for (n, d) in &s.attachments {
+            w.attach(n, "application/octet-stream", d).expect("attach");
+        }
+        let mut damaged_at = None;
+        for topic in Topic::ALL {
+            for (i, (t, d)) in s.topic(topic.name()).iter().enumerate() {
+                let mut d = d.clone();
+                if topic == Topic::Tick && i == 2 {
+                    damage(&mut d);
+                    damaged_at = Some(*t);
+                }
+                w.write(topic, *t, &d).expect("write");
+            }
+        }
+        w.finish().expect("finish");
+        let at = damaged_at.expect("the session has three tick blocks");
+        for cmd in [&["replay", "--verify"][..], &["report", "--out"][..]] {
+            let mut args = vec![cmd[0], bad.to_str().expect("utf8")];
+            let out_dir = dir.join(format!("report-{}", case.replace(' ', "-")));
+            if cmd[0] == "report" {
+                args.extend([cmd[1], out_dir.to_str().expect("utf8")]);
+            } else {
+                args.push(cmd[1]);
+            }
+            let o = gustrig(&args);
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(2), "{case}, {}: {err}", cmd[0]);
+            assert!(
+                err.contains("/controller/tick")
+                    && err.contains(&format!("{at} ns"))
+                    && err.contains("block"),
+                "{case}, {}: {err}",
+                cmd[0]
+            );
+            assert!(!err.contains("panicked"), "{err}");
+        }
+    }
+}
