@@ -252,6 +252,11 @@ struct PredictionTotals {
 
 type FramesByTick = BTreeMap<u64, Vec<(u64, RawFrame)>>;
 
+/// Tick `k`'s frames with their times, none when it had none.
+fn frames_at(m: &FramesByTick, k: u64) -> impl Iterator<Item = (u64, &RawFrame)> {
+    m.get(&k).into_iter().flatten().map(|(t, f)| (*t, f))
+}
+
 struct PredictionStage<'a> {
     verify: bool,
     check: &'a PredictionCheck,
@@ -272,7 +277,6 @@ impl PredictionStage<'_> {
         let mut pred_buf = Vec::with_capacity(512);
         let mut packer = Packer::new();
         let mut blocks: Vec<BlockMessage> = Vec::with_capacity(4);
-        let none = Vec::new();
         let mut totals = PredictionTotals {
             diff: PredictionDiff::for_schema(self.logged_version),
             rms: BTreeMap::new(),
@@ -316,18 +320,7 @@ impl PredictionStage<'_> {
                 }
             }
             if let Some(w) = writer.as_mut() {
-                let rx = self
-                    .rx
-                    .get(&k)
-                    .unwrap_or(&none)
-                    .iter()
-                    .map(|(a, f)| (*a, f));
-                let tx = self
-                    .tx
-                    .get(&k)
-                    .unwrap_or(&none)
-                    .iter()
-                    .map(|(a, f)| (*a, f));
+                let (rx, tx) = (frames_at(self.rx, k), frames_at(self.tx, k));
                 packer.push(&rec, rx, tx, Some(&pred), &mut blocks);
                 for (topic, lt, data) in blocks.drain(..) {
                     w.write(topic, lt, &data).map_err(runtime)?;

@@ -176,6 +176,19 @@ fn tick_block(recs: &[TickRecord]) -> Block {
 /// of 250 ns, real-clock ones of 1 µs (the runner's resolution), so they cost no digits.
 const TIME_UNITS_NS: [u64; 4] = [1000, 250, 10, 1];
 
+/// The last data seen of frame `id` (zeros before the first), which the transposed data
+/// column is coded against; a block has a handful of ids, so a list beats a map.
+fn previous_bytes(prev: &mut Vec<(u16, [u8; 8])>, id: u16) -> &mut [u8; 8] {
+    let i = match prev.iter().position(|(i, _)| *i == id) {
+        Some(i) => i,
+        None => {
+            prev.push((id, [0; 8]));
+            prev.len() - 1
+        }
+    };
+    &mut prev[i].1
+}
+
 /// Frames as columns: per tick their number, per frame its time (in the block's
 /// `time_unit_ns`, from its tick's), id and length, and the data transposed by byte position, each byte as
 /// the difference from the same byte of the previous frame with the same id (counters and
@@ -197,14 +210,7 @@ fn frames_block(first_tick: u64, n: u32, frames: &[(u32, u64, RawFrame)]) -> Blo
         for (_, _, f) in frames {
             let bytes = f.data();
             let Some(&b) = bytes.get(pos) else { continue };
-            let p = match prev.iter_mut().find(|(id, _)| *id == f.id()) {
-                Some((_, p)) => p,
-                None => {
-                    prev.push((f.id(), [0; 8]));
-                    let last = prev.len() - 1;
-                    &mut prev[last].1
-                }
-            };
+            let p = previous_bytes(&mut prev, f.id());
             data.push(b.wrapping_sub(p[pos]));
             p[pos] = b;
         }
@@ -423,14 +429,7 @@ pub fn unpack_frames(b: &Block) -> Result<Vec<TickFrames>, BlockError> {
                 .get(at)
                 .ok_or_else(|| bad("data", format!("{} bytes, more needed", data.len())))?;
             at += 1;
-            let p = match prev.iter_mut().find(|(i, _)| i == id) {
-                Some((_, p)) => p,
-                None => {
-                    prev.push((*id, [0; 8]));
-                    let last = prev.len() - 1;
-                    &mut prev[last].1
-                }
-            };
+            let p = previous_bytes(&mut prev, *id);
             bytes[pos] = d.wrapping_add(p[pos]);
             p[pos] = bytes[pos];
         }

@@ -24,8 +24,7 @@ pub const MODEL_NUMERICS_KEY: &str = "model_numerics";
 pub use realtime_runner::{Lateness, RealtimeSpec, run_realtime};
 pub use results::{PointResult, Results};
 pub use session_file::{
-    ReadError, SessionItem, Unpacker, read_session, unpack_session, visit_session,
-    visit_session_items,
+    ReadError, SessionItem, Unpacker, read_session, unpack_session, visit_session_items,
 };
 pub use virtual_runner::{Outcome, RunSpec, TickObserver, predictor_for, run_virtual};
 

@@ -35,8 +35,6 @@ fn is_block(data: &[u8]) -> bool {
     data.first().is_some_and(|&b| b != b'{')
 }
 
-const UNPACKED: [Topic; 4] = [Topic::CanRx, Topic::CanTx, Topic::Tick, Topic::Prediction];
-
 /// One per-tick item for a typed visitor: what a block holds, without the detour through
 /// JSON; anything else (events, results, per-tick JSON of any version) as logged.
 #[derive(Debug, Clone, Copy)]
@@ -93,7 +91,9 @@ impl Unpacker {
         data: &[u8],
         emit: &mut dyn FnMut(SessionItem<'_>),
     ) -> Result<(), BlockError> {
-        let t = UNPACKED.into_iter().find(|t| t.name() == topic);
+        let t = Topic::ALL
+            .into_iter()
+            .find(|t| t.is_block() && t.name() == topic);
         let (Some(t), true) = (t, is_block(data)) else {
             emit(SessionItem::Message(MessageRef {
                 topic,
@@ -201,62 +201,11 @@ pub fn unpack_session(s: &mut SessionMessages, name: &str) -> Result<(), ReadErr
     Ok(())
 }
 
-/// Calls `visit` for every per-tick message on `topics` of a complete session (blocks
-/// unpacked as they come; those of other topics are not even decoded), `progress(done,
-/// total)` with the bytes scanned; returns the session metadata. Predictions need their
-/// tick blocks: asking for `Prediction` unpacks `Tick` too.
-pub fn visit_session(
-    path: &Path,
-    topics: &[Topic],
-    visit: &mut dyn FnMut(MessageRef<'_>),
-    progress: &mut dyn FnMut(u64, u64),
-) -> Result<BTreeMap<String, String>, ReadError> {
-    let mut failed = None;
-    let metadata = visit_session_items(
-        path,
-        topics,
-        &mut |item| {
-            let (topic, json) = match item {
-                SessionItem::Message(m) => return visit(m),
-                SessionItem::Tick(r) => (
-                    Topic::Tick,
-                    serde_json::to_vec(r).map_err(|e| e.to_string()),
-                ),
-                SessionItem::Prediction(p) => {
-                    (Topic::Prediction, p.json().map_err(|e| e.to_string()))
-                }
-            };
-            let t = match item {
-                SessionItem::Tick(r) => r.time_ns,
-                SessionItem::Prediction(p) => p.time_ns,
-                SessionItem::Message(m) => m.log_time_ns,
-            };
-            match json {
-                Ok(data) => visit(MessageRef {
-                    topic: topic.name(),
-                    log_time_ns: t,
-                    data: &data,
-                }),
-                Err(e) => {
-                    failed.get_or_insert(ReadError::Block {
-                        path: path.display().to_string(),
-                        topic: topic.name().into(),
-                        log_time_ns: t,
-                        source: BlockError::Column {
-                            column: "record".into(),
-                            what: e,
-                        },
-                    });
-                }
-            }
-        },
-        progress,
-    )?;
-    failed.map_or(Ok(metadata), Err)
-}
-
-/// As [`visit_session`], with block contents handed over typed (no JSON detour): what a
-/// long report reads through.
+/// Calls `visit` for every per-tick item on `topics` of a complete session: block contents
+/// typed as they are unpacked (no JSON detour; blocks of other topics are not even decoded),
+/// any other message as logged. `progress(done, total)` gets the bytes scanned; returns the
+/// session metadata. Predictions need their tick blocks: asking for `Prediction` unpacks
+/// `Tick` too.
 pub fn visit_session_items(
     path: &Path,
     topics: &[Topic],

@@ -200,6 +200,13 @@ impl Column {
         }
         let mut c = Self::new(name, Encoding::Scaled);
         c.scale_bits = scale.to_bits();
+        c.set_counts(xs, count);
+        c
+    }
+
+    /// Stores the integer count of each value, escaping the values without one (their slot
+    /// repeats the previous count, which costs nothing).
+    fn set_counts(&mut self, xs: &[f64], count: impl Fn(f64) -> Option<i64>) {
         let mut prev = 0i64;
         let ks: Vec<i64> = xs
             .iter()
@@ -210,14 +217,13 @@ impl Column {
                     k
                 }
                 None => {
-                    c.escape_index.push(i as u64);
-                    c.escape_bits.push(x.to_bits());
+                    self.escape_index.push(i as u64);
+                    self.escape_bits.push(x.to_bits());
                     prev
                 }
             })
             .collect();
-        c.set_keys(ks.into_iter());
-        c
+        self.set_keys(ks.into_iter());
     }
 
     /// Stores `keys` as first or second differences, whichever is shorter.
@@ -284,23 +290,7 @@ impl Column {
                 };
                 let mut c = Self::new(name, enc);
                 c.scale_exp = e;
-                let mut prev = 0i64;
-                let ks: Vec<i64> = xs
-                    .iter()
-                    .enumerate()
-                    .map(|(i, &x)| match decimal_count(x, e, mul) {
-                        Some(k) => {
-                            prev = k;
-                            k
-                        }
-                        None => {
-                            c.escape_index.push(i as u64);
-                            c.escape_bits.push(x.to_bits());
-                            prev
-                        }
-                    })
-                    .collect();
-                c.set_keys(ks.into_iter());
+                c.set_counts(xs, |x| decimal_count(x, e, mul));
                 c
             }
             _ => {
