@@ -1,7 +1,9 @@
-//! `gustrig clearance` on the virtual rig: the flutter-clearance plan's sweep steps give the
-//! flutter pair at every step, a margin that falls with dynamic pressure, and a predicted
-//! flutter speed below the truth plant's (`gustrig flutter --truth`) with its lower bound
-//! below it; a session without sweep steps is bad input naming what it lacks.
+//! Flutter clearance on the virtual rig. Live: the clearance plan steps up under the margin
+//! rule and stops before the truth plant's flutter speed (`gustrig flutter --truth`) for three
+//! truth settings, logs a `/clearance/step` per step that `gustrig clearance` tabulates, and
+//! replays bit for bit with its verdicts. Offline: sweep points at fixed airspeeds give the
+//! pair at every step, a margin that falls with dynamic pressure, and a prediction below the
+//! truth's; a session without sweep steps is bad input naming what it lacks.
 
 use serde_json::Value;
 
@@ -18,15 +20,29 @@ fn json_of(o: &std::process::Output) -> Value {
     serde_json::from_slice(&o.stdout).expect("JSON on stdout")
 }
 
+/// Fixed sweep steps at 20, 24, 28, 31 and 34 m/s (the offline analysis).
+fn sweep_plan() -> String {
+    let mut p = String::from("[plan]\nname = \"sweeps\"\nairspeed_tolerance_mps = 0.6\n");
+    for u in [20.0, 24.0, 28.0, 31.0, 34.0] {
+        p.push_str(&format!(
+            "[[point]]\nkind = \"sweep\"\nairspeed_mps = {u}\nsupport = \"l-29.7cm\"\n\
+             f1_hz = 15.0\nf2_hz = 38.0\nperiod_s = 4.0\nrepeats = 5\n"
+        ));
+    }
+    p
+}
+
 #[test]
-fn a_clearance_session_predicts_flutter_below_the_truth_and_the_margin_falls() {
+fn a_sweep_session_predicts_flutter_below_the_truth_and_the_margin_falls() {
     let dir = scratch("clearance");
     let out = dir.join("fc.mcap");
     let _ = std::fs::remove_file(&out);
+    let plan = dir.join("sweeps.toml");
+    std::fs::write(&plan, sweep_plan()).expect("plan");
     let o = gustrig(&[
         "run",
         "--plan",
-        "rig-config/plans/flutter-clearance.toml",
+        plan.to_str().expect("utf8"),
         "--no-flutter-check",
         "--out",
         out.to_str().expect("utf8"),
@@ -101,6 +117,143 @@ fn a_clearance_session_predicts_flutter_below_the_truth_and_the_margin_falls() {
         "--truth reports the truth plant's flutter speed"
     );
     assert!(c["stop_reason"].as_str().is_some());
+    assert_eq!(c["source"], "offline");
+}
+
+/// The shipped rig with its truth plant changed (`[truth]` keys, as `key = value` lines).
+fn rig_with_truth(dir: &std::path::Path, tag: &str, truth: &[(&str, &str)]) -> std::path::PathBuf {
+    let mut text = std::fs::read_to_string("rig-config/duke-hale.toml").expect("rig");
+    for (k, v) in truth {
+        let start = text
+            .find(&format!("\n{k} = "))
+            .expect("key in the rig file")
+            + 1;
+        let end = start + text[start..].find('\n').expect("line end");
+        text.replace_range(start..end, &format!("{k} = {v}"));
+    }
+    let p = dir.join(format!("rig-{tag}.toml"));
+    std::fs::write(&p, text).expect("write rig");
+    p
+}
+
+#[test]
+fn a_live_clearance_stops_before_the_truth_flutter_speed_for_three_truth_settings() {
+    let dir = scratch("clearance-live");
+    let cases: [(&str, &[(&str, &str)]); 3] = [
+        ("shipped", &[]),
+        (
+            "soft",
+            &[("gj_scale", "0.9"), ("second_bibeam_mode", "false")],
+        ),
+        (
+            "light",
+            &[("damping_scale", "0.5"), ("second_bibeam_mode", "false")],
+        ),
+    ];
+    for (tag, truth) in cases {
+        let rig = rig_with_truth(&dir, tag, truth);
+        let rig_s = rig.to_str().expect("utf8");
+        let u_truth = json_of(&gustrig(&[
+            "flutter",
+            "--rig",
+            rig_s,
+            "--support",
+            "l-29.7cm",
+            "--truth",
+            "--json",
+        ]))["flutter_speed_mps"]
+            .as_f64()
+            .expect("the truth flutters");
+        let out = dir.join(format!("{tag}.mcap"));
+        let o = gustrig(&[
+            "run",
+            "--plan",
+            "rig-config/plans/flutter-clearance.toml",
+            "--rig",
+            rig_s,
+            "--out",
+            out.to_str().expect("utf8"),
+            "--force",
+        ]);
+        let stdout = String::from_utf8_lossy(&o.stdout).to_string();
+        let c = json_of(&gustrig(&[
+            "clearance",
+            out.to_str().expect("utf8"),
+            "--truth",
+            "--json",
+        ]));
+        assert_eq!(c["source"], "live", "{c}");
+        let steps = c["steps"].as_array().expect("steps");
+        assert!(steps.len() >= 4, "{tag}: {c}");
+        let max_u = c["max_airspeed_mps"].as_f64().expect("max");
+        // Safe, and not uselessly so: the margin rule ended it between 70 % and 100 %.
+        assert!(
+            max_u < u_truth,
+            "{tag}: stepped to {max_u} m/s, truth flutters at {u_truth}"
+        );
+        assert!(
+            max_u > 0.7 * u_truth,
+            "{tag}: only {max_u} of {u_truth} m/s: {c}"
+        );
+        let reason = c["stop_reason"].as_str().expect("reason");
+        if o.status.success() {
+            assert!(reason.starts_with("stop after step"), "{tag}: {reason}");
+            assert!(stdout.contains("clearance"), "{tag}: {stdout}");
+        } else {
+            // The only other way a clearance may end: an interlock before flutter, latched.
+            assert!(
+                reason.contains("trip"),
+                "{tag}: exit {:?}, {reason}",
+                o.status.code()
+            );
+        }
+        for (i, s) in steps.iter().enumerate() {
+            assert_eq!(s["modes"].as_array().map(Vec::len), Some(2), "{tag}: {s}");
+            assert!(
+                s["flutter_margin"].as_f64().is_some_and(|f| f > 0.0),
+                "{tag}: {s}"
+            );
+            let d = &s["decision"];
+            assert!(d["reason"].as_str().is_some_and(|r| !r.is_empty()), "{s}");
+            if i + 1 < steps.len() {
+                // Each step went where the one before it decided.
+                let next = d["next_airspeed_mps"].as_f64().expect("a next step");
+                let u = steps[i + 1]["airspeed_mps"].as_f64().expect("u");
+                assert!((u - next).abs() < 0.7, "{tag}: decided {next}, ran {u}");
+            }
+        }
+        let model = c["model_flutter_speed_mps"].as_f64().expect("truth U_F");
+        assert!(
+            (model - u_truth).abs() < 1e-9,
+            "--truth: {model} vs {u_truth}"
+        );
+    }
+}
+
+#[test]
+fn a_clearance_session_replays_bit_for_bit_with_its_verdicts() {
+    let dir = scratch("clearance-replay");
+    let out = dir.join("fc.mcap");
+    let o = gustrig(&[
+        "run",
+        "--plan",
+        "rig-config/plans/flutter-clearance.toml",
+        "--out",
+        out.to_str().expect("utf8"),
+        "--force",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v = gustrig(&["replay", out.to_str().expect("utf8"), "--verify"]);
+    assert!(
+        v.status.success(),
+        "{}{}",
+        String::from_utf8_lossy(&v.stdout),
+        String::from_utf8_lossy(&v.stderr)
+    );
+    // Without its verdicts the controller would wait at the first step: the logged verdicts
+    // are what the replay fed it.
+    let text = String::from_utf8_lossy(&v.stdout);
+    assert!(text.contains("identical"), "{text}");
 }
 
 #[test]

@@ -12,12 +12,13 @@ use std::path::PathBuf;
 use anyhow::{Context, anyhow};
 use clap::Args;
 use gustrig_clearance::{
-    DampingPoint, IdOptions, MarginPoint, TrendOptions, damping_trend, fit_margin, flutter_margin,
-    identify,
+    DampingPoint, IdOptions, MarginPoint, StepReport, TrendOptions, damping_trend, fit_margin,
+    flutter_margin, identify,
 };
 use gustrig_config::{RigConfig, SupportSelect};
 use gustrig_rig::control::TestPlan;
 use gustrig_rig::control::plan::Excitation;
+use gustrig_telemetry::Topic;
 use serde::Serialize;
 use serde_json::Value;
 
@@ -58,8 +59,10 @@ struct StepOut {
     dynamic_pressure_pa: f64,
     sweeps_used: usize,
     modes: Vec<ModeOut>,
-    flutter_margin: f64,
-    flutter_margin_sigma: f64,
+    flutter_margin: Option<f64>,
+    flutter_margin_sigma: Option<f64>,
+    /// The live clearance's decision after this step (sessions of a clearance point).
+    decision: Option<gustrig_clearance::Decision>,
 }
 
 #[derive(Debug, Serialize)]
@@ -74,6 +77,9 @@ struct ClearanceOut {
     model: &'static str,
     max_airspeed_mps: f64,
     stop_reason: String,
+    /// "live": the steps the run decided on (`/clearance/step`); "offline": sweep points
+    /// analysed afterwards.
+    source: &'static str,
 }
 
 /// What a sweep step needs of each recorded tick.
@@ -109,6 +115,15 @@ pub fn run(a: ClearanceArgs) -> CmdResult {
         crate::replay::attached(&s, &name, "plan.toml", TestPlan::from_toml_str)?,
         &rig,
     );
+    if !s.topic(Topic::ClearanceStep.name()).is_empty() {
+        let out = live_clearance(&a, &s, &name, &rig, &plan)?;
+        if a.json {
+            println!("{}", serde_json::to_string_pretty(&out).map_err(runtime)?);
+        } else {
+            print!("{}", table(&out));
+        }
+        return Ok(());
+    }
     let mut by_segment: BTreeMap<u32, BTreeMap<u64, Sample>> = BTreeMap::new();
     let mut last_trip: Option<String> = None;
     for (t, d) in s.topic("/controller/tick") {
@@ -210,8 +225,9 @@ pub fn run(a: ClearanceArgs) -> CmdResult {
                     damping_ratio_sigma: md.damping_ratio_sigma,
                 })
                 .collect(),
-            flutter_margin: m.margin,
-            flutter_margin_sigma: m.margin_sigma,
+            flutter_margin: Some(m.margin),
+            flutter_margin_sigma: Some(m.margin_sigma),
+            decision: None,
         });
     }
     if steps.is_empty() {
@@ -244,10 +260,13 @@ fn estimates(
     };
     let points: Vec<MarginPoint> = steps[skip..]
         .iter()
-        .map(|s| MarginPoint {
-            dynamic_pressure_pa: s.dynamic_pressure_pa,
-            margin: s.flutter_margin,
-            margin_sigma: s.flutter_margin_sigma.max(s.flutter_margin.abs() * 1e-6),
+        .filter_map(|s| {
+            let (f, sf) = (s.flutter_margin?, s.flutter_margin_sigma?);
+            Some(MarginPoint {
+                dynamic_pressure_pa: s.dynamic_pressure_pa,
+                margin: f,
+                margin_sigma: sf.max(f.abs() * 1e-6),
+            })
         })
         .collect();
     let fit = if points.len() >= 2 {
@@ -284,20 +303,7 @@ fn estimates(
         .map(SupportSelect::Named)
         .unwrap_or(SupportSelect::Default);
     let theta0 = first_sweep.map_or(0.0, |s| s.theta0_deg);
-    let params = if a.truth {
-        rig.truth_params(&sel)
-    } else {
-        rig.model_params(&sel)
-    }
-    .map_err(bad_input)?;
-    let model = gustrig_model::flutter_sweep(
-        &params,
-        theta0.to_radians(),
-        5.0,
-        rig.tunnel.max_airspeed_mps,
-        1.0,
-    )
-    .map_err(crate::exit::model_error)?;
+    let model = model_flutter_speed(rig, &sel, theta0, a.truth)?;
     let max_u = steps.iter().map(|s| s.airspeed_mps).fold(0.0, f64::max);
     Ok(ClearanceOut {
         predicted_flutter_speed_mps: fit.as_ref().and_then(|f| f.predicted_flutter_speed_mps),
@@ -315,13 +321,120 @@ fn estimates(
                 .or(t.linear.zero_damping_speed_mps)
         }),
         damping_trend_warning: trend.as_ref().and_then(|t| t.hump_warning.clone()),
-        model_flutter_speed_mps: model.flutter_speed_mps,
+        model_flutter_speed_mps: model,
         model: if a.truth { "truth" } else { "predictor" },
         max_airspeed_mps: max_u,
         stop_reason: last_trip
             .map(|t| format!("session ended on a trip: {t}"))
             .unwrap_or_else(|| "session ended with the plan's last step".into()),
         steps,
+        source: "offline",
+    })
+}
+
+/// The flutter speed of the predictor's model (or, `truth`, of the virtual rig's truth plant)
+/// at a support and root pitch.
+fn model_flutter_speed(
+    rig: &RigConfig,
+    sel: &SupportSelect,
+    theta0_deg: f64,
+    truth: bool,
+) -> Result<Option<f64>, Failure> {
+    let params = if truth {
+        rig.truth_params(sel)
+    } else {
+        rig.model_params(sel)
+    }
+    .map_err(bad_input)?;
+    let model = gustrig_model::flutter_sweep(
+        &params,
+        theta0_deg.to_radians(),
+        5.0,
+        rig.tunnel.max_airspeed_mps,
+        1.0,
+    )
+    .map_err(crate::exit::model_error)?;
+    Ok(model.flutter_speed_mps)
+}
+
+/// A session of a clearance point: the steps as the run identified and decided them.
+fn live_clearance(
+    a: &ClearanceArgs,
+    s: &gustrig_telemetry::SessionMessages,
+    name: &str,
+    rig: &RigConfig,
+    plan: &TestPlan,
+) -> Result<ClearanceOut, Failure> {
+    let mut steps = Vec::new();
+    let mut last: Option<StepReport> = None;
+    let mut segment = 0u32;
+    for (t, d) in s.topic(Topic::ClearanceStep.name()) {
+        let r: StepReport = serde_json::from_slice(d)
+            .map_err(|e| bad_input(anyhow!("{name}: /clearance/step at {t} ns: {e}")))?;
+        let v: Value = serde_json::from_slice(d)
+            .map_err(|e| bad_input(anyhow!("{name}: /clearance/step at {t} ns: {e}")))?;
+        segment = v["segment"].as_u64().unwrap_or(0) as u32;
+        steps.push(StepOut {
+            label: format!("clearance step {}", r.step),
+            airspeed_mps: r.airspeed_mps,
+            dynamic_pressure_pa: r.dynamic_pressure_pa,
+            sweeps_used: r.sweeps_used,
+            modes: r
+                .modes
+                .iter()
+                .map(|m| ModeOut {
+                    frequency_hz: m.frequency_hz,
+                    frequency_sigma_hz: m.frequency_sigma_hz,
+                    damping_ratio: m.damping_ratio,
+                    damping_ratio_sigma: m.damping_ratio_sigma,
+                })
+                .collect(),
+            flutter_margin: r.flutter_margin,
+            flutter_margin_sigma: r.flutter_margin_sigma,
+            decision: Some(r.decision.clone()),
+        });
+        last = Some(r);
+    }
+    let last = last.ok_or_else(|| bad_input(anyhow!("{name}: no /clearance/step message")))?;
+    // How it ended: a trip after the steps, else the last decision.
+    let mut trip = None;
+    for (_, d) in s.topic(Topic::Event.name()) {
+        if let Ok(v) = serde_json::from_slice::<Value>(d)
+            && v["event"] == "tripped"
+        {
+            trip = Some(v["text"].as_str().unwrap_or("").to_string());
+        }
+    }
+    let seg = plan.segments.get(segment as usize);
+    let sel = seg
+        .and_then(|s| s.support.clone())
+        .map(SupportSelect::Named)
+        .unwrap_or(SupportSelect::Default);
+    let model = if a.truth {
+        model_flutter_speed(rig, &sel, seg.map_or(0.0, |s| s.theta0_deg), true)?
+    } else {
+        last.model_flutter_speed_mps
+    };
+    Ok(ClearanceOut {
+        max_airspeed_mps: steps.iter().map(|s| s.airspeed_mps).fold(0.0, f64::max),
+        predicted_flutter_speed_mps: last.predicted_flutter_speed_mps,
+        predicted_flutter_speed_lower_mps: last.predicted_flutter_speed_lower_mps,
+        no_prediction_reason: last.no_prediction_reason.clone(),
+        damping_trend_flutter_speed_mps: last.damping_trend_flutter_speed_mps,
+        damping_trend_warning: last.damping_trend_warning.clone(),
+        model_flutter_speed_mps: model,
+        model: if a.truth { "truth" } else { "predictor" },
+        stop_reason: match trip {
+            Some(t) => format!("session ended on a trip: {t}"),
+            None => format!(
+                "{} after step {}: {}",
+                action_name(last.decision.action),
+                last.step,
+                last.decision.reason
+            ),
+        },
+        steps,
+        source: "live",
     })
 }
 
@@ -345,9 +458,12 @@ fn table(o: &ClearanceOut) -> String {
             st.dynamic_pressure_pa,
             mode(0),
             mode(1),
-            st.flutter_margin,
-            st.flutter_margin_sigma
+            st.flutter_margin.unwrap_or(f64::NAN),
+            st.flutter_margin_sigma.unwrap_or(f64::NAN)
         ));
+        if let Some(d) = &st.decision {
+            s.push_str(&format!("    -> {}: {}\n", action_name(d.action), d.reason));
+        }
     }
     let opt = |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{v:.2} m/s"));
     s.push_str(&format!(
@@ -375,4 +491,13 @@ fn table(o: &ClearanceOut) -> String {
         o.stop_reason
     ));
     s
+}
+
+fn action_name(a: gustrig_clearance::Action) -> &'static str {
+    match a {
+        gustrig_clearance::Action::Step => "step",
+        gustrig_clearance::Action::Ask => "ask the operator",
+        gustrig_clearance::Action::Stop => "stop",
+        gustrig_clearance::Action::Trip => "trip",
+    }
 }

@@ -29,6 +29,8 @@
 //!    from seeded Monte-Carlo sampling of the coefficients (the 2.3 % quantile).
 //! 4. [`damping_trend()`]: ζ(U) extrapolated to zero per mode, with a hump-mode warning.
 //! 5. [`next_step_allowed`] / [`shrink_step`]: the step rule.
+//! 6. [`Campaign`]: a clearance as it runs, step by step: the samples of each recorded step,
+//!    the three estimates and the decision on the next step, live and offline alike.
 //!
 //! # Why input-aware
 //!
@@ -71,6 +73,7 @@
 #![allow(clippy::needless_range_loop)]
 #![warn(missing_docs)]
 
+pub mod campaign;
 mod dft;
 pub mod error;
 pub mod fit_q;
@@ -84,6 +87,9 @@ pub mod step;
 pub mod synthetic;
 pub mod trend;
 
+pub use campaign::{
+    Action, Campaign, CampaignOptions, Decision, StepMode, StepReport, StepSample, StopKind,
+};
 pub use error::{FitError, IdError, MarginError, TrendError};
 pub use fit_q::{
     LowerBoundMethod, MarginFit, MarginFitOptions, MarginModel, MarginPoint, fit_margin,

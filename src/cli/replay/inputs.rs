@@ -7,7 +7,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use anyhow::anyhow;
 use gustrig_frames::RawFrame;
 use gustrig_rig::BusEvent;
-use gustrig_rig::control::{ControlLimits, OperatorCommand, TICK_NS, TestPlan, TickInputs};
+use gustrig_rig::control::{
+    ClearanceVerdict, ControlLimits, OperatorCommand, TICK_NS, TestPlan, TickInputs,
+};
 use gustrig_telemetry::{SessionMessages, Topic, decode_can};
 use serde_json::Value;
 
@@ -60,6 +62,7 @@ pub struct StepInputs {
     ops: BTreeMap<u64, OperatorCommand>,
     overruns: BTreeSet<u64>,
     bus_events: BTreeMap<u64, Vec<BusEvent>>,
+    verdicts: BTreeMap<u64, ClearanceVerdict>,
 }
 
 impl StepInputs {
@@ -92,6 +95,7 @@ impl StepInputs {
             ops: BTreeMap::new(),
             overruns: BTreeSet::new(),
             bus_events: BTreeMap::new(),
+            verdicts: BTreeMap::new(),
         };
         for (_, data) in s.topic(Topic::Event.name()) {
             // Events that are not step inputs (segment changes, trips) are outputs.
@@ -103,6 +107,14 @@ impl StepInputs {
             };
             if v.get("overrun").and_then(Value::as_bool) == Some(true) {
                 inputs.overruns.insert(tick);
+            }
+            if let Some(c) = v.get("clearance_verdict") {
+                let verdict = serde_json::from_value(c.clone()).map_err(|e| {
+                    bad_input(anyhow!(
+                        "{name}: /controller/events: clearance_verdict at tick {tick}: {e}"
+                    ))
+                })?;
+                inputs.verdicts.insert(tick, verdict);
             }
             if let Some(o) = v.get("operator").and_then(Value::as_str) {
                 inputs.ops.insert(tick, operator(o));
@@ -126,6 +138,7 @@ impl StepInputs {
             operator: self.ops.get(&k).copied().unwrap_or_default(),
             overrun: self.overruns.contains(&k),
             logger_failed: false,
+            clearance: self.verdicts.get(&k).copied(),
         }
     }
 }

@@ -146,6 +146,7 @@ pub fn run(a: RunArgs) -> CmdResult {
     bar.finish();
     let outcome = outcome.context("virtual run").map_err(runtime)?;
     println!("{}", outcome.table);
+    print_clearance(&outcome);
     println!(
         "session: {} ({} ticks, {:.1} s rig time, {:.2} s wall)",
         a.out.display(),
@@ -205,6 +206,25 @@ fn load_faults(
 }
 
 /// Says what became of a session log that failed during the run; true if it did.
+/// A clearance's steps in a line each, and how it ended: the operator's record of the envelope
+/// cleared (`gustrig clearance` prints the full table).
+fn print_clearance(outcome: &gustrig_session::Outcome) {
+    for o in &outcome.clearance {
+        println!("{}", gustrig_session::clearance_live::summary(o));
+    }
+    if let Some(last) = outcome.clearance.last() {
+        let top = outcome
+            .clearance
+            .iter()
+            .map(|o| o.report.airspeed_mps)
+            .fold(0.0, f64::max);
+        println!(
+            "clearance: highest step {top:.2} m/s; {:?} after step {}: {}",
+            last.report.decision.action, last.report.step, last.report.decision.reason
+        );
+    }
+}
+
 fn log_failure(outcome: &gustrig_session::Outcome, out: &std::path::Path) -> bool {
     let Some(e) = &outcome.log_error else {
         return false;
@@ -324,6 +344,7 @@ fn run_real(a: &RunArgs, cfg: &RigConfig, plan: &TestPlan) -> CmdResult {
         );
     }
     println!("{}", outcome.table);
+    print_clearance(&outcome);
     if let Some(cpu) = late.loop_cpu_percent {
         println!("control loop thread CPU: {cpu:.2} % of one core");
     }

@@ -105,6 +105,18 @@ pub fn check(cfg: &RigConfig, plan: &TestPlan, flutter: bool) -> Result<PlanChec
         }
         let mut uf = None;
         let mut point_margin = None;
+        if let Some(c) = &s.clearance
+            && c.max_airspeed_mps > u_max
+        {
+            return Err(point_err(
+                s,
+                "max_airspeed_mps",
+                format!("{} m/s", c.max_airspeed_mps),
+                format!("a ceiling at most the tunnel's maximum, {u_max} m/s"),
+            ));
+        }
+        // A clearance's first step is held to the static flutter rule; its later steps only
+        // to the live one (the controller lifts the ceiling to what each verdict cleared).
         if let Some(u) = s.airspeed_mps {
             if u > u_max {
                 return Err(point_err(

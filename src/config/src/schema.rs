@@ -350,6 +350,32 @@ pub struct Safety {
     /// Below this reported speed the cylinder counts as stopped (encoder dither is ~0.002).
     #[serde(default = "default_stopped_speed")]
     pub stopped_speed_rev_per_s: f64,
+    /// Live flutter clearance: the next step times this must stay below the lower bound of
+    /// the flutter speed estimated from the measurements. Default 1.05: the bound is already
+    /// the 97.7 % one-sided confidence bound, and measured on the virtual rig 1.15 on it
+    /// stopped clearances at 61-78 % of the flutter speed (EXPERIMENTS.md).
+    #[serde(default = "default_clearance_margin")]
+    pub clearance_margin: f64,
+    /// A clearance step whose measured damping ratio (any mode of the pair) is below this
+    /// trips the run.
+    #[serde(default = "default_min_damping_ratio")]
+    pub min_damping_ratio: f64,
+    /// When the measured and the model's flutter speeds differ by more than this factor
+    /// (larger over smaller), the clearance holds for the operator instead of stepping.
+    #[serde(default = "default_clearance_disagreement")]
+    pub clearance_disagreement_factor: f64,
+}
+
+fn default_clearance_margin() -> f64 {
+    1.05
+}
+
+fn default_min_damping_ratio() -> f64 {
+    0.005
+}
+
+fn default_clearance_disagreement() -> f64 {
+    1.3
 }
 
 fn default_stop_timeout_ms() -> u32 {

@@ -662,6 +662,27 @@ impl RigConfig {
             2.0,
             "a standstill threshold in rev/s above the encoder's dither",
         );
+        c.range(
+            "safety.clearance_margin",
+            s.clearance_margin,
+            1.0,
+            3.0,
+            "a speed margin factor (>= 1) on the measured flutter estimate's lower bound",
+        );
+        c.range(
+            "safety.min_damping_ratio",
+            s.min_damping_ratio,
+            0.0,
+            0.2,
+            "a damping ratio in [0, 0.2]",
+        );
+        c.range(
+            "safety.clearance_disagreement_factor",
+            s.clearance_disagreement_factor,
+            1.0,
+            10.0,
+            "a factor (>= 1) between the measured and the model's flutter speeds",
+        );
         c.count(
             "safety.max_consecutive_overruns",
             u64::from(s.max_consecutive_overruns),

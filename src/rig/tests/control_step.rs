@@ -213,6 +213,7 @@ fn run_with_logger(
             operator: op,
             overrun: false,
             logger_failed: tick >= logger_fails_at,
+            clearance: None,
         });
         nodes.react(tick, &out.tx);
         inbox.clear();
@@ -343,6 +344,7 @@ fn a_tick_allocates_nothing() {
             operator: op,
             overrun: false,
             logger_failed: false,
+            clearance: None,
         });
         COUNT_HERE.with(|c| c.set(false));
         total += ALLOCS.load(Ordering::SeqCst) - before;

@@ -3,6 +3,7 @@
 //! and collects the per-point results. The binary and the simulation tests share it.
 
 pub mod blocks;
+pub mod clearance_live;
 pub mod end_watch;
 mod error;
 mod event_log;

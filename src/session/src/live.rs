@@ -68,6 +68,19 @@ pub struct LiveStatus {
     pub label: [u8; 64],
     /// Empty unless tripped.
     pub trip: [u8; 96],
+    /// The live flutter clearance's latest step (u32::MAX: none yet) and its three flutter
+    /// speed estimates (m/s, NaN where none): the margin fit and its lower bound, the damping
+    /// trend, the model; the speed limit (lower bound / clearance margin) and the decision.
+    pub clearance_step: u32,
+    pub clearance_reserved: u32,
+    pub clearance_airspeed_mps: f64,
+    pub clearance_predicted_mps: f64,
+    pub clearance_lower_mps: f64,
+    pub clearance_trend_mps: f64,
+    pub clearance_model_mps: f64,
+    pub clearance_limit_mps: f64,
+    pub clearance_min_damping_ratio: f64,
+    pub clearance_decision: [u8; 128],
 }
 
 impl Default for LiveStatus {
@@ -93,6 +106,16 @@ impl Default for LiveStatus {
             phase: [0; 16],
             label: [0; 64],
             trip: [0; 96],
+            clearance_step: u32::MAX,
+            clearance_reserved: 0,
+            clearance_airspeed_mps: f64::NAN,
+            clearance_predicted_mps: f64::NAN,
+            clearance_lower_mps: f64::NAN,
+            clearance_trend_mps: f64::NAN,
+            clearance_model_mps: f64::NAN,
+            clearance_limit_mps: f64::NAN,
+            clearance_min_damping_ratio: f64::NAN,
+            clearance_decision: [0; 128],
         }
     }
 }
@@ -103,6 +126,9 @@ impl LiveStatus {
     }
     pub fn set_phase(&mut self, s: &str) {
         put_text(&mut self.phase, s);
+    }
+    pub fn set_clearance_decision(&mut self, s: &str) {
+        put_text(&mut self.clearance_decision, s);
     }
     pub fn set_label(&mut self, s: &str) {
         put_text(&mut self.label, s);

@@ -155,6 +155,26 @@ impl LiveTracker {
         }
         &self.status
     }
+
+    /// A clearance step was analysed: its estimates and decision go into the status.
+    pub fn on_clearance(&mut self, o: &crate::clearance_live::StepOutcome) {
+        let s = &mut self.status;
+        let r = &o.report;
+        let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+        s.clearance_step = r.step;
+        s.clearance_airspeed_mps = r.airspeed_mps;
+        s.clearance_predicted_mps = nan(r.predicted_flutter_speed_mps);
+        s.clearance_lower_mps = nan(r.predicted_flutter_speed_lower_mps);
+        s.clearance_trend_mps = nan(r.damping_trend_flutter_speed_mps);
+        s.clearance_model_mps = nan(r.model_flutter_speed_mps);
+        s.clearance_limit_mps = nan(r.decision.speed_limit_mps);
+        s.clearance_min_damping_ratio = r
+            .modes
+            .iter()
+            .map(|m| m.damping_ratio)
+            .fold(f64::NAN, f64::min);
+        s.set_clearance_decision(&r.decision.reason);
+    }
 }
 
 #[cfg(test)]

@@ -21,6 +21,7 @@ use gustrig_rig::control::{
 use gustrig_telemetry::{LogItem, SessionInfo, SessionWriter, Topic};
 
 use crate::blocks::Packer;
+use crate::clearance_live::{LiveClearance, verdict_json};
 use crate::end_watch::{EndWatch, Verdict};
 use crate::error::SessionError;
 use crate::event_log::{bus_event_json, event_json, operator_json, overrun_json};
@@ -120,6 +121,7 @@ struct LoopItem {
     operator: OperatorCommand,
     bus_events: [Option<gustrig_rig::BusEvent>; 4],
     overrun: bool,
+    clearance: Option<gustrig_rig::control::ClearanceVerdict>,
 }
 
 /// Rig time a real-clock run may take beyond the plan's nominal length (tunnel changes,
@@ -208,6 +210,8 @@ pub fn run_realtime(
     let mut predictor = predictor_for(cfg, plan)?;
     let segments = plan.segments.clone();
     let mut tracker = LiveTracker::new(plan);
+    let mut clearance = LiveClearance::new(cfg, plan)?;
+    let (vtx, vrx) = std::sync::mpsc::channel();
     let want_capture = spec.candump.is_some();
     let pthread = std::thread::Builder::new()
         .name("gustrig-predictor".into())
@@ -216,6 +220,7 @@ pub fn run_realtime(
             let mut packer = Packer::new();
             let mut blocks = Vec::with_capacity(4);
             let mut predictor_errors = 0u64;
+            let mut steps = Vec::new();
             for item in prx {
                 let rec = item.rec;
                 let events = log_batch(&item);
@@ -255,6 +260,29 @@ pub fn run_realtime(
                         None
                     }
                 };
+                // The clearance's analysis runs here, beside the loop: the loop takes its
+                // verdict at whichever tick it arrives (logged, so replay feeds the same).
+                if let Some(o) = clearance.on_tick(
+                    &rec,
+                    item.event.as_ref(),
+                    pred.as_ref().map(|p| p.gust_angle_rad),
+                ) {
+                    if let Ok(data) = o.json(rec.tick) {
+                        feed.log.try_log(LogItem::Message {
+                            topic: Topic::ClearanceStep,
+                            log_time_ns: rec.time_ns,
+                            data,
+                        });
+                    }
+                    feed.event(ShellEvent {
+                        tick: rec.tick,
+                        text: crate::clearance_live::summary(&o),
+                        prompt: None,
+                    });
+                    tracker.on_clearance(&o);
+                    let _ = vtx.send(o.verdict);
+                    steps.push(o);
+                }
                 let status = tracker.on_tick(&rec, pred.as_ref());
                 if rec.tick.is_multiple_of(8) || item.event.is_some() {
                     feed.status.send_replace(*status);
@@ -299,7 +327,7 @@ pub fn run_realtime(
             if !blocks.is_empty() {
                 feed.log.try_log(LogItem::Batch(blocks));
             }
-            results
+            (results, steps)
         })
         .map_err(|e| SessionError::Thread(e.to_string()))?;
 
@@ -376,12 +404,14 @@ pub fn run_realtime(
             }
         };
         let logger_failed = h.failed() || predictions_dropped > 0;
+        let verdict = vrx.try_recv().ok();
         let outputs = controller.step(&TickInputs {
             frames: &frames,
             bus_events: &events,
             operator,
             overrun: overrun_pending,
             logger_failed,
+            clearance: verdict,
         });
         let overrun = overrun_pending;
         overrun_pending = false;
@@ -403,6 +433,7 @@ pub fn run_realtime(
             operator,
             bus_events,
             overrun,
+            clearance: verdict,
         };
         match ptx.try_send(item) {
             Ok(()) => {}
@@ -438,7 +469,7 @@ pub fn run_realtime(
     }
     late.knobs = Some(knobs);
     drop(ptx);
-    let results = pthread
+    let (results, clearance) = pthread
         .join()
         .map_err(|_| SessionError::Thread("the predictor thread panicked".into()))?;
     drop(h);
@@ -460,6 +491,7 @@ pub fn run_realtime(
             trips: end.trips,
             rearms: end.rearms,
             log_error,
+            clearance,
         },
         late,
     ))
@@ -505,6 +537,9 @@ fn log_batch(item: &LoopItem) -> Vec<(Topic, u64, Vec<u8>)> {
             rec.time_ns,
             operator_json(rec.tick, item.operator),
         ));
+    }
+    if let Some(v) = &item.clearance {
+        batch.push((Topic::Event, rec.time_ns, verdict_json(rec.tick, v)));
     }
     for e in item.bus_events.iter().flatten() {
         batch.push((Topic::Event, rec.time_ns, bus_event_json(rec.tick, *e)));

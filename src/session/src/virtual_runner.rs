@@ -21,6 +21,7 @@ use gustrig_simrig::{FaultKind, FaultSchedule, SimOptions, VirtualRig};
 use gustrig_telemetry::{LogItem, Logger, LoggerHandle, SessionInfo, SessionWriter, Topic};
 
 use crate::blocks::Packer;
+use crate::clearance_live::{LiveClearance, StepOutcome, verdict_json};
 use crate::end_watch::{EndWatch, Verdict};
 use crate::error::SessionError;
 use crate::event_log::{
@@ -45,6 +46,8 @@ pub struct Outcome {
     /// The session log failed during the run, which tripped it (`trip` says so); the file
     /// holds what was written before and `gustrig recover` rebuilds it.
     pub log_error: Option<String>,
+    /// Every analysed flutter-clearance step, in order.
+    pub clearance: Vec<StepOutcome>,
 }
 
 /// A log that failed during a run tripped the supervisor: then the trip is the run's outcome
@@ -270,7 +273,12 @@ pub fn run_virtual(
     attach_session_files(&h, rig_text, plan_text);
 
     let mut controller = Controller::new(plan, limits);
-    let stage = PredictorStage::spawn(predictor_for(cfg, plan)?, h.clone())?;
+    let (stage, verdicts) = PredictorStage::spawn(
+        predictor_for(cfg, plan)?,
+        LiveClearance::new(cfg, plan)?,
+        h.clone(),
+    )?;
+    let mut verdict = None;
     let mut stage_ticks: Vec<StageTick> = Vec::with_capacity(33);
     let mut frames: Vec<RawFrame> = Vec::with_capacity(256);
     let mut arrivals: Vec<u64> = Vec::with_capacity(256);
@@ -350,9 +358,11 @@ pub fn run_virtual(
                 if tick - since >= 256 {
                     prompt_since = None;
                     // The virtual operator does what the prompt asks: the configuration of
-                    // the next point (support, root pitch) goes onto the virtual rig.
+                    // the next point (support, root pitch) goes onto the virtual rig. (A
+                    // clearance asking about its next step is answered by resuming.)
                     let next = configs.get(controller.segment_index() + 1);
                     if let Some(c) = next
+                        && controller.phase() == Phase::Prompt
                         && Some(c) != rig_config.as_ref()
                     {
                         let sel =
@@ -382,12 +392,16 @@ pub fn run_virtual(
         if overrun {
             log(&mut batch, Topic::Event, now, overrun_json(tick));
         }
+        if let Some(v) = &verdict {
+            log(&mut batch, Topic::Event, now, verdict_json(tick, v));
+        }
         let outputs = controller.step(&TickInputs {
             frames: &frames,
             bus_events: &events,
             operator,
             overrun,
             logger_failed: h.failed(),
+            clearance: verdict.take(),
         });
         for f in outputs.tx.iter().flatten() {
             // As on the real clock: a refused send is the backend's state (bus-off), which
@@ -437,6 +451,7 @@ pub fn run_virtual(
         }
         stage_ticks.push(StageTick {
             rec,
+            event: outputs.event,
             finished,
             rx: arrivals
                 .iter()
@@ -447,8 +462,21 @@ pub fn run_virtual(
         });
         // A batch every 32 ticks (125 ms of rig time): each hand-over wakes a thread, and
         // at 8 ticks the wake-ups showed in the profile.
-        if tick.is_multiple_of(32) {
+        let analyse = matches!(outputs.event, Some(Event::ClearanceStepRecorded { .. }));
+        if tick.is_multiple_of(32) || analyse {
             tri!(stage.send(std::mem::take(&mut batch), std::mem::take(&mut stage_ticks)));
+        }
+        if analyse {
+            // The virtual clock waits for the analysis: its verdict reaches the step at the
+            // next tick, every run alike.
+            match verdicts.recv() {
+                Ok(v) => verdict = Some(v),
+                Err(_) => {
+                    break 'run Err(SessionError::Thread(
+                        "the predictor stage stopped before the clearance verdict".into(),
+                    ));
+                }
+            }
         }
         match end.after_tick(&controller, operator) {
             Verdict::Continue => {}
@@ -480,12 +508,12 @@ pub fn run_virtual(
         );
     }
     let sent = stage.send(batch, stage_ticks);
-    let results = stage.finish();
+    let finished_stage = stage.finish();
     drop(h);
     let finished = logger.finish();
     run?;
     sent?;
-    let results = results?;
+    let (results, clearance) = finished_stage?;
     let log_error = log_outcome(finished, &trip)?;
     Ok(Outcome {
         ticks: tick + 1,
@@ -498,12 +526,14 @@ pub fn run_virtual(
         trips: end.trips,
         rearms: end.rearms,
         log_error,
+        clearance,
     })
 }
 
 /// One tick as the predictor stage needs it (it packs the tick's blocks too).
 struct StageTick {
     rec: TickRecord,
+    event: Option<Event>,
     rx: Vec<(u64, RawFrame)>,
     tx: Vec<(u64, RawFrame)>,
     /// The point that ended at this tick, with its label.
@@ -516,18 +546,26 @@ struct StageTick {
 /// producer in tick order, so the log's message order stays deterministic.
 struct PredictorStage {
     tx: std::sync::mpsc::SyncSender<(Batch, Vec<StageTick>)>,
-    thread: std::thread::JoinHandle<Result<Results, SessionError>>,
+    thread: std::thread::JoinHandle<Result<(Results, Vec<StepOutcome>), SessionError>>,
 }
 
+type VerdictRx = std::sync::mpsc::Receiver<gustrig_rig::control::ClearanceVerdict>;
+
 impl PredictorStage {
-    fn spawn(mut predictor: Predictor, h: LoggerHandle) -> Result<Self, SessionError> {
+    fn spawn(
+        mut predictor: Predictor,
+        mut clearance: LiveClearance,
+        h: LoggerHandle,
+    ) -> Result<(Self, VerdictRx), SessionError> {
         let (tx, rx) = std::sync::mpsc::sync_channel::<(Batch, Vec<StageTick>)>(64);
+        let (vtx, vrx) = std::sync::mpsc::channel();
         let thread = std::thread::Builder::new()
             .name("gustrig-predictor".into())
             .spawn(move || {
                 let mut results = Results::default();
                 let mut packer = Packer::new();
                 let mut last = Batch::new();
+                let mut steps = Vec::new();
                 for (mut batch, ticks) in rx {
                     for t in ticks {
                         let pred = predictor.on_tick(&t.rec)?;
@@ -541,15 +579,23 @@ impl PredictorStage {
                         {
                             log(&mut batch, Topic::PointResult, now, serde_json::to_vec(r)?);
                         }
+                        if let Some(o) =
+                            clearance.on_tick(&t.rec, t.event.as_ref(), Some(pred.gust_angle_rad))
+                        {
+                            log(&mut batch, Topic::ClearanceStep, now, o.json(t.rec.tick)?);
+                            // The loop waits on it; a loop that has ended no longer does.
+                            let _ = vtx.send(o.verdict);
+                            steps.push(o);
+                        }
                     }
                     flush_batch(&h, &mut batch);
                 }
                 packer.finish(&mut last);
                 flush_batch(&h, &mut last);
-                Ok(results)
+                Ok((results, steps))
             })
             .map_err(|e| SessionError::Thread(e.to_string()))?;
-        Ok(Self { tx, thread })
+        Ok((Self { tx, thread }, vrx))
     }
 
     /// A closed channel means the stage failed: its error comes out of `finish`.
@@ -562,7 +608,7 @@ impl PredictorStage {
         Ok(())
     }
 
-    fn finish(self) -> Result<Results, SessionError> {
+    fn finish(self) -> Result<(Results, Vec<StepOutcome>), SessionError> {
         drop(self.tx);
         self.thread
             .join()

@@ -25,16 +25,19 @@ pub enum Topic {
     Prediction,
     Event,
     PointResult,
+    /// One flutter-clearance step: identification, estimates, decision.
+    ClearanceStep,
 }
 
 impl Topic {
-    pub const ALL: [Topic; 6] = [
+    pub const ALL: [Topic; 7] = [
         Topic::CanRx,
         Topic::CanTx,
         Topic::Tick,
         Topic::Prediction,
         Topic::Event,
         Topic::PointResult,
+        Topic::ClearanceStep,
     ];
 
     pub fn name(self) -> &'static str {
@@ -45,6 +48,7 @@ impl Topic {
             Topic::Prediction => "/predictor/prediction",
             Topic::Event => "/controller/events",
             Topic::PointResult => "/controller/point_results",
+            Topic::ClearanceStep => "/clearance/step",
         }
     }
 
@@ -64,6 +68,7 @@ impl Topic {
             Topic::Prediction => "gustrig.Prediction",
             Topic::Event => "gustrig.Event",
             Topic::PointResult => "gustrig.PointResult",
+            Topic::ClearanceStep => "gustrig.ClearanceStep",
         }
     }
 
@@ -85,6 +90,10 @@ impl Topic {
             Topic::PointResult => {
                 r#"{"type":"object","properties":{"segment":{"type":"integer"},"label":{"type":"string"},"measured_rms":{"type":"object"},"predicted_rms":{"type":"object"}}}"#
             }
+            Topic::ClearanceStep => CLEARANCE_STEP_SCHEMA,
         }
     }
 }
+
+/// `/clearance/step`: one line of the live flutter clearance (SI units; F in 1/s^4).
+const CLEARANCE_STEP_SCHEMA: &str = r#"{"type":"object","description":"one flutter-clearance step: the flutter pair identified from the known gust input, the Zimmerman-Weissenburger margin, the three flutter-speed estimates and the decision on the next step","properties":{"tick":{"type":"integer"},"segment":{"type":"integer"},"step":{"type":"integer"},"airspeed_mps":{"type":"number"},"dynamic_pressure_pa":{"type":"number"},"sweeps_used":{"type":"integer"},"modes":{"type":"array","items":{"type":"object","properties":{"frequency_hz":{"type":"number"},"frequency_sigma_hz":{"type":"number"},"damping_ratio":{"type":"number"},"damping_ratio_sigma":{"type":"number"}},"required":["frequency_hz","frequency_sigma_hz","damping_ratio","damping_ratio_sigma"]}},"flutter_margin":{"type":["number","null"]},"flutter_margin_sigma":{"type":["number","null"]},"identification_error":{"type":["string","null"]},"predicted_flutter_speed_mps":{"type":["number","null"]},"predicted_flutter_speed_lower_mps":{"type":["number","null"]},"no_prediction_reason":{"type":["string","null"]},"damping_trend_flutter_speed_mps":{"type":["number","null"]},"damping_trend_warning":{"type":["string","null"]},"model_flutter_speed_mps":{"type":["number","null"]},"decision":{"type":"object","properties":{"action":{"enum":["step","ask","stop","trip"]},"next_airspeed_mps":{"type":["number","null"]},"stop":{"enum":["margin_rule","max_airspeed","no_identification",null]},"speed_limit_mps":{"type":["number","null"]},"reason":{"type":"string"}},"required":["action","next_airspeed_mps","stop","speed_limit_mps","reason"]}},"required":["tick","segment","step","airspeed_mps","dynamic_pressure_pa","sweeps_used","modes","flutter_margin","flutter_margin_sigma","identification_error","predicted_flutter_speed_mps","predicted_flutter_speed_lower_mps","no_prediction_reason","damping_trend_flutter_speed_mps","damping_trend_warning","model_flutter_speed_mps","decision"]}"#;

@@ -138,7 +138,13 @@ fn corrupted_bytes_never_panic() {
 fn strict_reading_refuses_damaged_files() {
     let (_, bytes) = tiny_session("strict.mcap");
     let cut = tmp("strict-cut.mcap");
-    std::fs::write(&cut, &bytes[..bytes.len() / 2]).expect("write");
+    // Half-way through the data section (the footer's summary_start is where it ends): a cut
+    // in the summary alone leaves every message readable.
+    let n = bytes.len();
+    let at = n - 8 - 4 - 8 - 8;
+    let summary_start = u64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes")) as usize;
+    assert!(summary_start > 0 && summary_start < n, "{summary_start}");
+    std::fs::write(&cut, &bytes[..summary_start / 2]).expect("write");
     match read_messages(&cut) {
         Err(TelemetryError::Damaged { .. }) => {}
         other => panic!("expected Damaged, got {other:?}"),

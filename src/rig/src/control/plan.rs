@@ -90,6 +90,35 @@ pub enum Point {
         period_s: f64,
         repeats: u32,
     },
+    /// Flutter clearance: airspeed steps from `start_airspeed_mps` upward, each excited by
+    /// the sweep and recorded; the next step comes from the live identification's verdict.
+    Clearance {
+        start_airspeed_mps: f64,
+        /// The schedule's ceiling: the clearance never asks for more.
+        max_airspeed_mps: f64,
+        /// Step while the margin is comfortable; it shrinks as the estimate's lower bound nears.
+        #[serde(default = "default_clearance_step")]
+        step_mps: f64,
+        #[serde(default = "default_clearance_min_step")]
+        min_step_mps: f64,
+        #[serde(default)]
+        support: Option<String>,
+        #[serde(default)]
+        theta0_deg: f64,
+        f1_hz: f64,
+        f2_hz: f64,
+        period_s: f64,
+        /// Sweep periods to settle after each speed change, and to record.
+        #[serde(default = "default_settle_periods")]
+        settle_periods: u32,
+        #[serde(default = "default_record_periods")]
+        record_periods: u32,
+        /// Band the flutter pair is identified in (default: the sweep's band).
+        #[serde(default)]
+        band_low_hz: Option<f64>,
+        #[serde(default)]
+        band_high_hz: Option<f64>,
+    },
     Hold {
         duration_s: f64,
         /// Operator prompt (e.g. "set the bi-beam to 9.7 cm"): the plan pauses until resumed.
@@ -100,6 +129,39 @@ pub enum Point {
 
 fn default_settle() -> f64 {
     2.0
+}
+fn default_clearance_step() -> f64 {
+    3.0
+}
+fn default_clearance_min_step() -> f64 {
+    0.5
+}
+fn default_settle_periods() -> u32 {
+    1
+}
+fn default_record_periods() -> u32 {
+    4
+}
+
+/// What makes a segment a flutter clearance: its steps' schedule and identification band.
+/// The segment's `airspeed_mps` is the first step; settle and record ticks are per step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClearanceSpec {
+    pub max_airspeed_mps: f64,
+    pub step_mps: f64,
+    pub min_step_mps: f64,
+    pub band_low_hz: f64,
+    pub band_high_hz: f64,
+    /// One sweep period in ticks (the identification's averaging segment).
+    pub period_ticks: u64,
+}
+
+impl ClearanceSpec {
+    /// The most steps the schedule can take (every step the minimum).
+    pub fn max_steps(&self, start_airspeed_mps: f64) -> u64 {
+        let span = (self.max_airspeed_mps - start_airspeed_mps).max(0.0);
+        (span / self.min_step_mps).ceil() as u64 + 1
+    }
 }
 
 /// What the excitation does during a segment.
@@ -129,6 +191,7 @@ pub struct Segment {
     pub settle_ticks: u64,
     pub record_ticks: u64,
     pub prompt: Option<String>,
+    pub clearance: Option<ClearanceSpec>,
 }
 
 #[derive(Debug, Clone)]
@@ -254,6 +317,7 @@ impl TestPlan {
                         settle_ticks: ticks(*settle_s),
                         record_ticks: ticks(*record_s).max(1),
                         prompt: None,
+                        clearance: None,
                     });
                 }
                 Point::Harmonic {
@@ -295,6 +359,7 @@ impl TestPlan {
                             settle_ticks: ticks(*settle_s),
                             record_ticks: ticks(*record_s).max(1),
                             prompt: None,
+                            clearance: None,
                         });
                     }
                 }
@@ -337,7 +402,43 @@ impl TestPlan {
                         settle_ticks: 0,
                         record_ticks: ticks(*period_s) * u64::from(*repeats),
                         prompt: None,
+                        clearance: None,
                     });
+                }
+                Point::Clearance {
+                    start_airspeed_mps,
+                    max_airspeed_mps,
+                    step_mps,
+                    min_step_mps,
+                    support,
+                    theta0_deg,
+                    f1_hz,
+                    f2_hz,
+                    period_s,
+                    settle_periods,
+                    record_periods,
+                    band_low_hz,
+                    band_high_hz,
+                } => {
+                    segments.push(clearance_segment(
+                        i,
+                        &ClearancePoint {
+                            start_airspeed_mps: *start_airspeed_mps,
+                            max_airspeed_mps: *max_airspeed_mps,
+                            step_mps: *step_mps,
+                            min_step_mps: *min_step_mps,
+                            support: support.clone(),
+                            theta0_deg: *theta0_deg,
+                            f1_hz: *f1_hz,
+                            f2_hz: *f2_hz,
+                            period_s: *period_s,
+                            settle_periods: *settle_periods,
+                            record_periods: *record_periods,
+                            band_low_hz: band_low_hz.unwrap_or(*f1_hz),
+                            band_high_hz: band_high_hz.unwrap_or(*f2_hz),
+                        },
+                        &bad,
+                    )?);
                 }
                 Point::Hold { duration_s, prompt } => {
                     check_dur("duration_s", *duration_s, 0.0)?;
@@ -351,6 +452,7 @@ impl TestPlan {
                         settle_ticks: 0,
                         record_ticks: ticks(*duration_s),
                         prompt: prompt.clone(),
+                        clearance: None,
                     });
                 }
             }
@@ -406,13 +508,164 @@ impl TestPlan {
             .collect()
     }
 
-    /// Rig time the plan needs when every wait is immediate.
+    /// Rig time the plan needs when every wait is immediate (a clearance at its most steps).
     pub fn nominal_duration_s(&self) -> f64 {
         self.segments
             .iter()
-            .map(|s| (s.settle_ticks + s.record_ticks) as f64 / TICK_HZ)
+            .map(|s| {
+                let steps = match (&s.clearance, s.airspeed_mps) {
+                    (Some(c), Some(u)) => c.max_steps(u),
+                    _ => 1,
+                };
+                (steps * (s.settle_ticks + s.record_ticks)) as f64 / TICK_HZ
+            })
             .sum()
     }
+}
+
+/// A clearance point's keys, with the band defaults applied.
+struct ClearancePoint {
+    start_airspeed_mps: f64,
+    max_airspeed_mps: f64,
+    step_mps: f64,
+    min_step_mps: f64,
+    support: Option<String>,
+    theta0_deg: f64,
+    f1_hz: f64,
+    f2_hz: f64,
+    period_s: f64,
+    settle_periods: u32,
+    record_periods: u32,
+    band_low_hz: f64,
+    band_high_hz: f64,
+}
+
+fn clearance_segment(
+    i: usize,
+    c: &ClearancePoint,
+    bad: &dyn Fn(usize, &'static str, String, &str) -> PlanError,
+) -> Result<Segment, PlanError> {
+    for (key, u) in [
+        ("start_airspeed_mps", c.start_airspeed_mps),
+        ("max_airspeed_mps", c.max_airspeed_mps),
+    ] {
+        if !(u.is_finite() && u > 0.0 && u <= 89.3) {
+            return Err(bad(
+                i,
+                key,
+                u.to_string(),
+                "an airspeed in (0, 89.3] m/s (the tunnel's maximum)",
+            ));
+        }
+    }
+    if c.max_airspeed_mps <= c.start_airspeed_mps {
+        return Err(bad(
+            i,
+            "max_airspeed_mps",
+            c.max_airspeed_mps.to_string(),
+            &format!(
+                "a ceiling above start_airspeed_mps = {}",
+                c.start_airspeed_mps
+            ),
+        ));
+    }
+    if !(c.min_step_mps.is_finite() && c.min_step_mps >= 0.1 && c.min_step_mps <= 10.0) {
+        return Err(bad(
+            i,
+            "min_step_mps",
+            c.min_step_mps.to_string(),
+            "a minimum step in [0.1, 10] m/s",
+        ));
+    }
+    if !(c.step_mps.is_finite() && c.step_mps >= c.min_step_mps && c.step_mps <= 20.0) {
+        return Err(bad(
+            i,
+            "step_mps",
+            c.step_mps.to_string(),
+            &format!("a step in [min_step_mps = {}, 20] m/s", c.min_step_mps),
+        ));
+    }
+    if !(c.theta0_deg.is_finite() && c.theta0_deg.abs() <= 10.0) {
+        return Err(bad(
+            i,
+            "theta0_deg",
+            c.theta0_deg.to_string(),
+            "a root pitch within +-10 deg",
+        ));
+    }
+    if !(c.period_s.is_finite() && (0.5..=600.0).contains(&c.period_s)) {
+        return Err(bad(
+            i,
+            "period_s",
+            c.period_s.to_string(),
+            "a sweep period in [0.5, 600] s",
+        ));
+    }
+    for (key, f) in [("f1_hz", c.f1_hz), ("f2_hz", c.f2_hz)] {
+        if !(f.is_finite() && (0.0..=60.0).contains(&f)) {
+            return Err(bad(i, key, f.to_string(), "a frequency in [0, 60] Hz"));
+        }
+    }
+    let (lo, hi) = (c.f1_hz.min(c.f2_hz), c.f1_hz.max(c.f2_hz));
+    if !(c.band_low_hz.is_finite() && c.band_low_hz >= lo && c.band_low_hz < c.band_high_hz) {
+        return Err(bad(
+            i,
+            "band_low_hz",
+            c.band_low_hz.to_string(),
+            &format!("the identification band's lower edge, in [{lo}, band_high_hz) Hz"),
+        ));
+    }
+    if !(c.band_high_hz.is_finite() && c.band_high_hz <= hi) {
+        return Err(bad(
+            i,
+            "band_high_hz",
+            c.band_high_hz.to_string(),
+            &format!("the identification band's upper edge, at most the sweep's {hi} Hz"),
+        ));
+    }
+    if !(1..=100).contains(&c.settle_periods) {
+        return Err(bad(
+            i,
+            "settle_periods",
+            c.settle_periods.to_string(),
+            "1 to 100 sweep periods (the response must settle after each speed change)",
+        ));
+    }
+    if !(2..=100).contains(&c.record_periods) {
+        return Err(bad(
+            i,
+            "record_periods",
+            c.record_periods.to_string(),
+            "2 to 100 sweep periods (the identification averages at least two)",
+        ));
+    }
+    let period_ticks = ticks(c.period_s);
+    Ok(Segment {
+        point_index: i,
+        label: format!(
+            "clearance {}-{} m/s, sweep {}-{} Hz",
+            c.start_airspeed_mps, c.max_airspeed_mps, c.f1_hz, c.f2_hz
+        ),
+        airspeed_mps: Some(c.start_airspeed_mps),
+        support: c.support.clone(),
+        theta0_deg: c.theta0_deg,
+        excitation: Excitation::Sweep {
+            f1_hz: c.f1_hz,
+            f2_hz: c.f2_hz,
+            period_s: c.period_s,
+        },
+        settle_ticks: period_ticks * u64::from(c.settle_periods),
+        record_ticks: period_ticks * u64::from(c.record_periods),
+        prompt: None,
+        clearance: Some(ClearanceSpec {
+            max_airspeed_mps: c.max_airspeed_mps,
+            step_mps: c.step_mps,
+            min_step_mps: c.min_step_mps,
+            band_low_hz: c.band_low_hz,
+            band_high_hz: c.band_high_hz,
+            period_ticks,
+        }),
+    })
 }
 
 /// An operator prompt the plan inserts before point `point_index`: the plan holds until
@@ -428,6 +681,7 @@ fn prompt_segment(point_index: usize, text: String) -> Segment {
         settle_ticks: 0,
         record_ticks: 1,
         prompt: Some(text),
+        clearance: None,
     }
 }
 

@@ -3,6 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::clearance::ClearanceStop;
+
 /// Channels of the DAQ node, in record order.
 pub const CHANNELS: [&str; 6] = [
     "root_displacement_m",
@@ -51,6 +53,9 @@ pub enum Phase {
     Settle,
     Record,
     Prompt,
+    /// A clearance step is recorded; excitation off at its airspeed until the live analysis
+    /// answers (or, after `Ask`, the operator).
+    Verdict,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -87,6 +92,14 @@ pub enum Trip {
     EmergencyStop {
         source_node: u8,
     },
+    /// A clearance step's measured damping fell below `safety.min_damping_ratio`.
+    ClearanceDampingLow {
+        step: u32,
+    },
+    /// The clearance analysis gave no verdict in time: the margin is unknown.
+    ClearanceNoVerdict {
+        step: u32,
+    },
 }
 
 impl Trip {
@@ -119,6 +132,12 @@ impl Trip {
             Trip::OperatorAbort => "operator abort".into(),
             Trip::EmergencyStop { source_node } => {
                 format!("emergency stop from node 0x{source_node:02X}")
+            }
+            Trip::ClearanceDampingLow { step } => {
+                format!("clearance step {step}: measured damping below safety.min_damping_ratio")
+            }
+            Trip::ClearanceNoVerdict { step } => {
+                format!("clearance step {step}: the flutter analysis gave no verdict in time")
             }
         }
     }
@@ -168,6 +187,30 @@ pub enum Event {
     FaultCleared {
         node: u8,
     },
+    /// A clearance step is recorded: the live analysis starts on it.
+    ClearanceStepRecorded {
+        segment: u32,
+        step: u32,
+        airspeed_mps: f64,
+    },
+    /// The verdict cleared the next step: the tunnel goes to its airspeed.
+    ClearanceStepStarted {
+        segment: u32,
+        step: u32,
+        airspeed_mps: f64,
+    },
+    /// The verdict asks the operator (estimates disagree): resume takes the step.
+    ClearanceAsk {
+        segment: u32,
+        step: u32,
+        airspeed_mps: f64,
+    },
+    /// The clearance ended without a trip (the plan goes on).
+    ClearanceEnded {
+        segment: u32,
+        step: u32,
+        reason: ClearanceStop,
+    },
 }
 
 impl Event {
@@ -196,6 +239,21 @@ impl Event {
             Event::NodeLost { node } => format!("heartbeat of node 0x{node:02X} lost while idle"),
             Event::FaultCleared { node } => {
                 format!("node 0x{node:02X}: latched fault cleared by the enable edge")
+            }
+            Event::ClearanceStepRecorded {
+                step, airspeed_mps, ..
+            } => format!("clearance step {step} recorded at {airspeed_mps:.2} m/s: analysing"),
+            Event::ClearanceStepStarted {
+                step, airspeed_mps, ..
+            } => format!("clearance step {step}: cleared to {airspeed_mps:.2} m/s"),
+            Event::ClearanceAsk {
+                step, airspeed_mps, ..
+            } => format!(
+                "clearance step {step}: measured and model flutter estimates disagree; \
+                 resume to step to {airspeed_mps:.2} m/s, or abort"
+            ),
+            Event::ClearanceEnded { step, reason, .. } => {
+                format!("clearance ended after step {step}: {}", reason.describe())
             }
         }
     }

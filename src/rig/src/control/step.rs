@@ -6,6 +6,7 @@ use gustrig_frames::{
     StopReason, SyncTick, TunnelSetpoint, timing,
 };
 
+use super::clearance::{ClearanceStop, ClearanceVerdict};
 use super::plan::{Excitation, Segment, TestPlan};
 use super::record::{Event, N_CHANNELS, Phase, PreArmFailure, SupervisorState, TickRecord, Trip};
 use crate::can::BusEvent;
@@ -24,6 +25,9 @@ pub const STEP_REVISION: u32 = 1;
 const ESTOP_REPEAT_TICKS: u64 = 26;
 /// How long the drive has to report its latched fault gone after the clearing enable edge.
 const FAULT_CLEAR_TICKS: u64 = 64;
+/// How long a recorded clearance step waits for the analysis's verdict before the margin
+/// counts as unknown and the run trips (30 s; one analysis takes well under 1 s).
+pub const CLEARANCE_VERDICT_TICKS: u64 = 30 * 256;
 
 /// Limits and timeouts, resolved from the rig config before the loop starts.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -81,6 +85,8 @@ pub struct TickInputs<'a> {
     /// The previous period overran its deadline (real clock only).
     pub overrun: bool,
     pub logger_failed: bool,
+    /// The live flutter analysis's answer to a recorded clearance step.
+    pub clearance: Option<ClearanceVerdict>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -149,6 +155,13 @@ pub struct Controller {
     /// The airspeed the plan asks of the tunnel (the last point's while holding).
     tunnel_target_mps: Option<f64>,
     tunnel_counter: u8,
+    /// Clearance: the current step, its airspeed, the step an `Ask` verdict offers, whether
+    /// the clearance has ended, and the highest airspeed any clearance step was cleared to.
+    clearance_step: u32,
+    clearance_airspeed_mps: f64,
+    clearance_offer_mps: Option<f64>,
+    clearance_done: bool,
+    cleared_airspeed_mps: f64,
 }
 
 fn node_slot(n: NodeId) -> Option<usize> {
@@ -201,6 +214,30 @@ impl Controller {
             idle_lost: [false; 3],
             tunnel_target_mps: None,
             tunnel_counter: 0,
+            clearance_step: 0,
+            clearance_airspeed_mps: 0.0,
+            clearance_offer_mps: None,
+            clearance_done: false,
+            cleared_airspeed_mps: 0.0,
+        }
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+    /// The clearance step the controller is at (0 outside a clearance).
+    pub fn clearance_step(&self) -> u32 {
+        self.clearance_step
+    }
+
+    /// The airspeed the current segment asks of the tunnel: a clearance's current step, or
+    /// the point's airspeed (None for holds).
+    fn target_airspeed(&self) -> Option<f64> {
+        let seg = self.segments.get(self.segment)?;
+        if seg.clearance.is_some() {
+            Some(self.clearance_airspeed_mps)
+        } else {
+            seg.airspeed_mps
         }
     }
 
@@ -508,7 +545,15 @@ impl Controller {
         if self.drive_speed.abs() > self.limits.max_rsc_speed_rev_per_s {
             self.trip_now(Trip::RscOverspeed);
         }
-        if self.airspeed_tick.is_some() && self.airspeed_mps > self.limits.airspeed_limit_mps {
+        // A clearance's steps go past the static rule only as far as they were cleared live.
+        let limit = if self.cleared_airspeed_mps > 0.0 {
+            self.limits
+                .airspeed_limit_mps
+                .max(self.cleared_airspeed_mps + 2.0 * self.limits.airspeed_tolerance_mps)
+        } else {
+            self.limits.airspeed_limit_mps
+        };
+        if self.airspeed_tick.is_some() && self.airspeed_mps > limit {
             self.trip_now(Trip::AirspeedAboveFlutterMargin);
         }
         if self.drive_fault && self.cmd.enable {
@@ -558,6 +603,14 @@ impl Controller {
                 self.event(Event::PlanComplete);
             }
             Some(seg) => {
+                if seg.clearance.is_some() {
+                    let u = seg.airspeed_mps.unwrap_or(0.0);
+                    self.clearance_step = 0;
+                    self.clearance_airspeed_mps = u;
+                    self.clearance_offer_mps = None;
+                    self.clearance_done = false;
+                    self.cleared_airspeed_mps = self.cleared_airspeed_mps.max(u);
+                }
                 self.phase = if seg.prompt.is_some() {
                     Phase::Prompt
                 } else if seg.airspeed_mps.is_some() {
@@ -586,7 +639,8 @@ impl Controller {
         let Some(seg) = self.segments.get(self.segment) else {
             return;
         };
-        let (settle, record, target) = (seg.settle_ticks, seg.record_ticks, seg.airspeed_mps);
+        let (settle, record, clearance) = (seg.settle_ticks, seg.record_ticks, seg.clearance);
+        let target = self.target_airspeed();
         self.phase_tick += 1;
         match self.phase {
             Phase::WaitAirspeed => {
@@ -609,17 +663,111 @@ impl Controller {
                     });
                 }
             }
+            Phase::Record if clearance.is_some() => {
+                if self.phase_tick >= record {
+                    self.phase = Phase::Verdict;
+                    self.phase_tick = 0;
+                    self.event(Event::ClearanceStepRecorded {
+                        segment: self.segment as u32,
+                        step: self.clearance_step,
+                        airspeed_mps: self.airspeed_mps,
+                    });
+                }
+            }
+            Phase::Verdict => {
+                // Not in the tick of the verdict's own event: the segment's end and the next
+                // segment's start need the event slots.
+                if self.clearance_done && self.pending_event.is_none() {
+                    self.finish_segment();
+                } else if self.phase_tick > CLEARANCE_VERDICT_TICKS {
+                    self.trip_now(Trip::ClearanceNoVerdict {
+                        step: self.clearance_step,
+                    });
+                }
+            }
             Phase::Record => {
                 if self.phase_tick >= record {
-                    self.event(Event::SegmentFinished {
-                        segment: self.segment as u32,
-                    });
-                    self.segment += 1;
-                    self.start_segment();
+                    self.finish_segment();
                 }
             }
             Phase::Prompt | Phase::Idle => {}
         }
+    }
+
+    fn finish_segment(&mut self) {
+        self.event(Event::SegmentFinished {
+            segment: self.segment as u32,
+        });
+        self.segment += 1;
+        self.start_segment();
+    }
+
+    /// A verdict counts only for the step the controller waits at, and only inside the
+    /// schedule: the analysis can end a clearance or trip it, never push the tunnel past the
+    /// ceiling or back down.
+    fn take_verdict(&mut self, v: Option<ClearanceVerdict>) {
+        let Some(v) = v else { return };
+        let waiting = self.phase == Phase::Verdict
+            && !self.clearance_done
+            && self.clearance_offer_mps.is_none()
+            && matches!(
+                self.state,
+                SupervisorState::Running | SupervisorState::Holding
+            );
+        let Some(spec) = self.segments.get(self.segment).and_then(|s| s.clearance) else {
+            return;
+        };
+        if !waiting || v.step() != self.clearance_step {
+            return;
+        }
+        let inside = |u: f64| {
+            u.is_finite() && u > self.clearance_airspeed_mps && u <= spec.max_airspeed_mps + 1e-9
+        };
+        match v {
+            ClearanceVerdict::Step {
+                next_airspeed_mps, ..
+            } if inside(next_airspeed_mps) => self.clearance_next(next_airspeed_mps),
+            ClearanceVerdict::Ask {
+                next_airspeed_mps, ..
+            } if inside(next_airspeed_mps) => {
+                self.clearance_offer_mps = Some(next_airspeed_mps);
+                self.state = SupervisorState::Holding;
+                self.event(Event::ClearanceAsk {
+                    segment: self.segment as u32,
+                    step: self.clearance_step,
+                    airspeed_mps: next_airspeed_mps,
+                });
+            }
+            ClearanceVerdict::Step { .. } | ClearanceVerdict::Ask { .. } => {
+                self.clearance_end(ClearanceStop::InvalidVerdict)
+            }
+            ClearanceVerdict::Stop { reason, .. } => self.clearance_end(reason),
+            ClearanceVerdict::Trip { step } => {
+                self.trip_now(Trip::ClearanceDampingLow { step });
+            }
+        }
+    }
+
+    fn clearance_next(&mut self, u: f64) {
+        self.clearance_step += 1;
+        self.clearance_airspeed_mps = u;
+        self.cleared_airspeed_mps = self.cleared_airspeed_mps.max(u);
+        self.phase = Phase::WaitAirspeed;
+        self.phase_tick = 0;
+        self.event(Event::ClearanceStepStarted {
+            segment: self.segment as u32,
+            step: self.clearance_step,
+            airspeed_mps: u,
+        });
+    }
+
+    fn clearance_end(&mut self, reason: ClearanceStop) {
+        self.clearance_done = true;
+        self.event(Event::ClearanceEnded {
+            segment: self.segment as u32,
+            step: self.clearance_step,
+            reason,
+        });
     }
 
     fn operator(&mut self, c: OperatorCommand) {
@@ -643,7 +791,15 @@ impl Controller {
             OperatorCommand::Resume => {
                 if self.state == SupervisorState::Holding {
                     self.state = SupervisorState::Running;
-                    if self.phase == Phase::Prompt {
+                    if self.phase == Phase::Verdict {
+                        // An offered step is the operator's to take; otherwise the clearance
+                        // goes on waiting for (or finishing after) its verdict.
+                        if let Some(u) = self.clearance_offer_mps.take() {
+                            self.clearance_next(u);
+                        } else {
+                            self.phase_tick = 0;
+                        }
+                    } else if self.phase == Phase::Prompt {
                         self.phase = Phase::Record;
                         self.phase_tick = 0;
                     } else {
@@ -679,6 +835,8 @@ impl Controller {
         // Re-arming after a trip restarts the interrupted segment.
         self.trip = None;
         self.estop_reason = None;
+        // A clearance step interrupted by the trip is recorded again from its start.
+        self.clearance_offer_mps = None;
         self.state = SupervisorState::Armed;
         self.event(Event::Armed);
     }
@@ -777,7 +935,7 @@ impl Controller {
             return None;
         }
         if self.running_plan()
-            && let Some(u) = self.segments.get(self.segment).and_then(|s| s.airspeed_mps)
+            && let Some(u) = self.target_airspeed()
         {
             self.tunnel_target_mps = Some(u);
         }
@@ -803,6 +961,7 @@ impl Controller {
         // Armed lasts one whole tick (visible in the record) before the plan starts.
         let was_armed = self.state == SupervisorState::Armed;
         self.operator(inputs.operator);
+        self.take_verdict(inputs.clearance);
         if was_armed && self.state == SupervisorState::Armed {
             self.state = SupervisorState::Running;
             if self.phase == Phase::Idle || self.segment >= self.segments.len() {
@@ -861,11 +1020,7 @@ impl Controller {
             saturated_mask: self.saturated_mask,
             fault_mask: self.fault_mask,
             airspeed_mps: self.airspeed_mps,
-            target_airspeed_mps: self
-                .segments
-                .get(self.segment)
-                .and_then(|s| s.airspeed_mps)
-                .unwrap_or(self.airspeed_mps),
+            target_airspeed_mps: self.target_airspeed().unwrap_or(self.airspeed_mps),
             drive_speed_rev_per_s: self.drive_speed,
             cylinder_angle_rad: self.cylinder_angle,
             drive_state: self.drive_state as u8,
