@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Accuracy of the offline flutter clearance on the virtual rig: for each truth setting
-# (gj_scale, damping_scale, second bi-beam mode) and seed, run the flutter-clearance plan,
+# (gj_scale, damping_scale, second bi-beam mode) and seed, run fixed sweep steps at 20, 24,
+# 28, 31 and 34 m/s (15-38 Hz, 4 s, 5 periods; written below),
 # analyse it with `gustrig clearance --truth`, and compare the predicted flutter speed with
 # the truth plant's (`gustrig flutter --truth`). Prints one line per case.
 #
@@ -12,6 +13,13 @@ bin=target/release/gustrig
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 seeds=("${@:-1}")
+plan="$tmp/sweeps.toml"
+{
+    printf '[plan]\nname = "sweeps"\nairspeed_tolerance_mps = 0.6\n'
+    for u in 20.0 24.0 28.0 31.0 34.0; do
+        printf '[[point]]\nkind = "sweep"\nairspeed_mps = %s\nsupport = "l-29.7cm"\nf1_hz = 15.0\nf2_hz = 38.0\nperiod_s = 4.0\nrepeats = 5\n' "$u"
+    done
+} > "$plan"
 cases=("0.9 1.0 false" "1.0 1.0 false" "1.1 1.0 false" "0.97 0.5 false" "0.97 1.5 false"
        "0.9 1.0 true" "1.0 1.0 true" "1.1 1.0 true")
 printf '%-6s %-6s %-7s %-5s %9s %9s %9s %9s %8s\n' gj damp bibeam seed truth_mps step_max pred_mps lower_mps err_pct
@@ -24,7 +32,7 @@ for c in "${cases[@]}"; do
         python3 -c "import json,sys; print(json.load(sys.stdin)['flutter_speed_mps'])")
     for seed in "${seeds[@]}"; do
         # A run that trips near flutter still leaves the steps it recorded.
-        "$bin" run --plan rig-config/plans/flutter-clearance.toml --rig "$rig" --seed "$seed" \
+        "$bin" run --plan "$plan" --rig "$rig" --seed "$seed" \
             --out "$tmp/s.mcap" --force --no-flutter-check >/dev/null 2>&1 || true
         "$bin" clearance "$tmp/s.mcap" --truth --json > "$tmp/c.json"
         python3 - "$gj" "$dmp" "$bb" "$seed" "$uf" "$tmp/c.json" <<'PY'

@@ -37,6 +37,10 @@ pub struct ClearanceArgs {
     /// for binary flutter, and near flutter the last steps say most about where it crosses.
     #[arg(long, default_value_t = 0)]
     pub last_steps: usize,
+    /// Use only the steps at or below this airspeed, m/s (offline analysis of sweep points):
+    /// what the estimate would have been with data up to there.
+    #[arg(long)]
+    pub up_to_mps: Option<f64>,
     /// Use the truth plant's parameters for the model estimate (virtual-rig sessions).
     #[arg(long)]
     pub truth: bool,
@@ -101,6 +105,13 @@ pub fn run(a: ClearanceArgs) -> CmdResult {
                 "{flag} {v}: expected a frequency in (0, 128) Hz"
             )));
         }
+    }
+    if let Some(u) = a.up_to_mps
+        && !(u.is_finite() && u > 0.0)
+    {
+        return Err(bad_input(anyhow!(
+            "--up-to-mps {u}: expected a positive airspeed in m/s"
+        )));
     }
     if a.band_low_hz >= a.band_high_hz {
         return Err(bad_input(anyhow!(
@@ -229,6 +240,9 @@ pub fn run(a: ClearanceArgs) -> CmdResult {
             flutter_margin_sigma: Some(m.margin_sigma),
             decision: None,
         });
+    }
+    if let Some(limit) = a.up_to_mps {
+        steps.retain(|s| s.airspeed_mps <= limit);
     }
     if steps.is_empty() {
         return Err(bad_input(anyhow!(
