@@ -88,6 +88,25 @@ fn status_json(s: &LiveStatus) -> serde_json::Value {
         "prompt_waiting": s.prompt_waiting != 0,
         "trip": text_of(&s.trip),
         "channels": channels,
+        "clearance": clearance_json(s),
+    })
+}
+
+/// The live flutter clearance's latest step (null before the first one is analysed).
+fn clearance_json(s: &LiveStatus) -> serde_json::Value {
+    if s.clearance_step == u32::MAX {
+        return serde_json::Value::Null;
+    }
+    json!({
+        "step": s.clearance_step,
+        "airspeed_mps": finite(s.clearance_airspeed_mps),
+        "predicted_flutter_speed_mps": finite(s.clearance_predicted_mps),
+        "predicted_flutter_speed_lower_mps": finite(s.clearance_lower_mps),
+        "damping_trend_flutter_speed_mps": finite(s.clearance_trend_mps),
+        "model_flutter_speed_mps": finite(s.clearance_model_mps),
+        "speed_limit_mps": finite(s.clearance_limit_mps),
+        "min_damping_ratio": finite(s.clearance_min_damping_ratio),
+        "decision": text_of(&s.clearance_decision),
     })
 }
 
@@ -143,6 +162,32 @@ fn render(s: &LiveStatus, events: &[String]) -> String {
             fmt_value(s.rms_1s[i]),
             fmt_value(s.predicted[i]),
             fmt_value(s.predicted_rms_1s[i])
+        ));
+    }
+    if s.clearance_step != u32::MAX {
+        let mps = |v: f64| {
+            if v.is_finite() {
+                format!("{v:.2} m/s")
+            } else {
+                "none".into()
+            }
+        };
+        out.push_str(&format!(
+            "\nflutter clearance, step {} at {}: lowest damping ratio {}\n  flutter speed: \
+             margin fit {} (lower bound {}), damping trend {}, model {}; limit {}\n  {}\n",
+            s.clearance_step,
+            mps(s.clearance_airspeed_mps),
+            if s.clearance_min_damping_ratio.is_finite() {
+                format!("{:.4}", s.clearance_min_damping_ratio)
+            } else {
+                "-".into()
+            },
+            mps(s.clearance_predicted_mps),
+            mps(s.clearance_lower_mps),
+            mps(s.clearance_trend_mps),
+            mps(s.clearance_model_mps),
+            mps(s.clearance_limit_mps),
+            text_of(&s.clearance_decision)
         ));
     }
     let trip = text_of(&s.trip);
@@ -264,5 +309,43 @@ fn watch(client: &LiveClient, timeout: Duration) -> CmdResult {
             )));
         }
         std::thread::sleep(Duration::from_millis(250));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_clearance_block_shows_only_once_a_step_is_analysed() {
+        let mut s = LiveStatus::default();
+        assert!(status_json(&s)["clearance"].is_null());
+        assert!(!render(&s, &[]).contains("flutter clearance"));
+        s.clearance_step = 3;
+        s.clearance_airspeed_mps = 29.0;
+        s.clearance_predicted_mps = 36.2;
+        s.clearance_lower_mps = 35.0;
+        s.clearance_model_mps = 38.87;
+        s.clearance_limit_mps = 33.33;
+        s.clearance_min_damping_ratio = 0.012;
+        s.set_clearance_decision("step shrunk to 1.20 m/s");
+        let text = render(&s, &[]);
+        assert!(
+            text.contains("flutter clearance, step 3 at 29.00 m/s"),
+            "{text}"
+        );
+        assert!(
+            text.contains("margin fit 36.20 m/s (lower bound 35.00 m/s)"),
+            "{text}"
+        );
+        assert!(
+            text.contains("damping trend none, model 38.87 m/s"),
+            "{text}"
+        );
+        let j = status_json(&s);
+        assert_eq!(j["clearance"]["step"], 3);
+        assert_eq!(j["clearance"]["predicted_flutter_speed_lower_mps"], 35.0);
+        assert!(j["clearance"]["damping_trend_flutter_speed_mps"].is_null());
+        assert_eq!(j["clearance"]["decision"], "step shrunk to 1.20 m/s");
     }
 }

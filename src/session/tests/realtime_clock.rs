@@ -8,15 +8,13 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU8};
 
 use gustrig_config::{RigConfig, SupportSelect};
-use gustrig_frames::RawFrame;
-use gustrig_rig::can::virtual_bus::{BusConfig, VirtualBus, VirtualPort};
-use gustrig_rig::can::{BackendState, BusEvent, BusState, CanBackend, CanError, TimestampedFrame};
+use gustrig_rig::can::virtual_bus::{BusConfig, VirtualBus};
 use gustrig_rig::control::{TICK_NS, TestPlan};
 use gustrig_session::loop_clock::StallingClock;
 use gustrig_session::rt_knobs::KnobRequest;
 use gustrig_session::{RealtimeSpec, RunSpec, run_realtime, run_virtual};
 mod common;
-use common::{limits, root};
+use common::{SimBackend, limits, root};
 use gustrig_simrig::{FaultSchedule, SimOptions, VirtualRig};
 
 const PLAN: &str = r#"
@@ -30,62 +28,6 @@ frequencies_hz = [12.5, 25.0]
 settle_s = 3.0
 record_s = 6.0
 "#;
-
-/// The virtual rig as a real-clock backend: advancing the clock advances bus and rig.
-struct SimBackend {
-    bus: VirtualBus,
-    port: VirtualPort,
-    rig: VirtualRig,
-    now_ns: u64,
-}
-
-impl std::fmt::Debug for SimBackend {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str("SimBackend")
-    }
-}
-
-impl CanBackend for SimBackend {
-    fn name(&self) -> &str {
-        "sim-in-process"
-    }
-    fn state(&self) -> BackendState {
-        self.port.state()
-    }
-    fn configure(&mut self) -> Result<(), CanError> {
-        self.port.configure()
-    }
-    fn activate(&mut self) -> Result<(), CanError> {
-        self.port.activate()
-    }
-    fn deactivate(&mut self) -> Result<(), CanError> {
-        self.port.deactivate()
-    }
-    fn send(&mut self, frame: &RawFrame) -> Result<(), CanError> {
-        self.port.send(frame)
-    }
-    fn try_recv(&mut self) -> Result<Option<TimestampedFrame>, CanError> {
-        self.port.try_recv()
-    }
-    fn poll_events(&mut self) -> Option<BusEvent> {
-        self.port.poll_events()
-    }
-    fn advance_clock(&mut self, now_ns: u64) {
-        if now_ns <= self.now_ns {
-            return;
-        }
-        self.now_ns = now_ns;
-        self.bus.advance_to(now_ns);
-        self.rig.advance_to(now_ns).expect("virtual rig");
-        self.bus.advance_to(now_ns);
-    }
-    fn bus_state(&self) -> BusState {
-        self.port.bus_state()
-    }
-    fn restart(&mut self) -> Result<(), CanError> {
-        self.port.restart()
-    }
-}
 
 fn tip_ratios(results: &gustrig_session::Results) -> Vec<f64> {
     results
