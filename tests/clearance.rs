@@ -254,6 +254,27 @@ fn a_clearance_session_replays_bit_for_bit_with_its_verdicts() {
     // are what the replay fed it.
     let text = String::from_utf8_lossy(&v.stdout);
     assert!(text.contains("identical"), "{text}");
+    // The report carries the flutter-test figures, each with its CSV, in the index.
+    let rep = dir.join("report");
+    let r = gustrig(&[
+        "report",
+        out.to_str().expect("utf8"),
+        "--out",
+        rep.to_str().expect("utf8"),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let index = std::fs::read_to_string(rep.join("index.html")).expect("index");
+    for stem in ["flutter-damping", "flutter-margin", "flutter-estimates"] {
+        for ext in ["png", "svg", "csv"] {
+            assert!(rep.join(format!("{stem}.{ext}")).is_file(), "{stem}.{ext}");
+        }
+        assert!(
+            index.contains(&format!("{stem}.svg")),
+            "{stem} in the index"
+        );
+    }
+    let margin_csv = std::fs::read_to_string(rep.join("flutter-margin.csv")).expect("csv");
+    assert!(margin_csv.contains("# fit F(q)"), "{margin_csv}");
 }
 
 #[test]

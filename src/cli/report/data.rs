@@ -73,6 +73,10 @@ pub struct Session {
     pub metadata: BTreeMap<String, String>,
     /// Messages whose JSON did not parse (skipped, reported in the index).
     pub bad_messages: u64,
+    /// The live flutter clearance's steps (`/clearance/step`), in order.
+    pub clearance: Vec<gustrig_clearance::StepReport>,
+    /// From the attached rig file (1.225 when it cannot be read): the margin fit needs it.
+    pub air_density_kg_per_m3: f64,
 }
 
 #[derive(Deserialize)]
@@ -100,14 +104,21 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
     let mut ticks: Vec<(u64, u32, [f64; N], f64)> = Vec::new();
     let mut predictions: HashMap<u64, [f64; N]> = HashMap::new();
     let mut bad = 0u64;
-    let (tick_t, pred_t, res_t) = (
+    let mut clearance = Vec::new();
+    let (tick_t, pred_t, res_t, clear_t) = (
         Topic::Tick.name(),
         Topic::Prediction.name(),
         Topic::PointResult.name(),
+        Topic::ClearanceStep.name(),
     );
     let metadata = visit_session_items(
         path,
-        &[Topic::Tick, Topic::Prediction, Topic::PointResult],
+        &[
+            Topic::Tick,
+            Topic::Prediction,
+            Topic::PointResult,
+            Topic::ClearanceStep,
+        ],
         &mut |item| {
             let m = match item {
                 // From a block: typed, no JSON round trip.
@@ -147,6 +158,11 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
             } else if m.topic == res_t {
                 match serde_json::from_slice::<PointResult>(m.data) {
                     Ok(r) => results.push(r),
+                    Err(_) => bad += 1,
+                }
+            } else if m.topic == clear_t {
+                match serde_json::from_slice::<gustrig_clearance::StepReport>(m.data) {
+                    Ok(r) => clearance.push(r),
                     Err(_) => bad += 1,
                 }
             }
@@ -192,12 +208,29 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
             }
         })
         .collect();
+    // Read again for the rig file only when the margin fit needs its density.
+    let air_density_kg_per_m3 = if clearance.is_empty() {
+        1.225
+    } else {
+        air_density(path).unwrap_or(1.225)
+    };
     Ok(Session {
         points,
         sample_rate_hz,
         metadata,
         bad_messages: bad,
+        clearance,
+        air_density_kg_per_m3,
     })
+}
+
+/// The air density of the session's attached rig file.
+fn air_density(path: &Path) -> Option<f64> {
+    let s = gustrig_session::read_session(path).ok()?;
+    let (_, text) = s.attachments.iter().find(|(n, _)| n == "rig.toml")?;
+    let cfg = gustrig_config::RigConfig::from_toml_str(&String::from_utf8_lossy(text), "rig.toml")
+        .ok()?;
+    Some(cfg.aero.air_density_kg_per_m3)
 }
 
 fn first_n(v: &[f64]) -> [f64; N] {

@@ -50,6 +50,10 @@ pub fn build(s: &Session) -> Vec<Built> {
             _ => {}
         }
     }
+    out.extend(super::flutter::figures(
+        &s.clearance,
+        s.air_density_kg_per_m3,
+    ));
     out
 }
 

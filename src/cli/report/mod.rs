@@ -7,6 +7,7 @@ mod data;
 /// Shared with `study`, which draws its figures with the same helpers.
 pub mod figure;
 mod figures;
+mod flutter;
 mod html;
 
 use std::io::{IsTerminal, Write};
