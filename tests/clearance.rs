@@ -120,8 +120,8 @@ fn a_sweep_session_predicts_flutter_below_the_truth_and_the_margin_falls() {
     assert_eq!(c["source"], "offline");
 }
 
-/// The shipped rig with its truth plant changed (`[truth]` keys, as `key = value` lines).
-fn rig_with_truth(dir: &std::path::Path, tag: &str, truth: &[(&str, &str)]) -> std::path::PathBuf {
+/// The shipped rig with some keys changed (`[truth]` or `[safety]`, each named once in the file).
+fn rig_with(dir: &std::path::Path, tag: &str, truth: &[(&str, &str)]) -> std::path::PathBuf {
     let mut text = std::fs::read_to_string("rig-config/duke-hale.toml").expect("rig");
     for (k, v) in truth {
         let start = text
@@ -151,7 +151,7 @@ fn a_live_clearance_stops_before_the_truth_flutter_speed_for_three_truth_setting
         ),
     ];
     for (tag, truth) in cases {
-        let rig = rig_with_truth(&dir, tag, truth);
+        let rig = rig_with(&dir, tag, truth);
         let rig_s = rig.to_str().expect("utf8");
         let u_truth = json_of(&gustrig(&[
             "flutter",
@@ -299,4 +299,72 @@ fn a_session_without_sweep_steps_is_bad_input() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--band-low-hz"));
+}
+
+fn events_of(path: &std::path::Path) -> Vec<Value> {
+    let s = gustrig_session::read_session(path).expect("session reads");
+    s.topic("/controller/events")
+        .iter()
+        .map(|(_, d)| serde_json::from_slice(d).expect("event JSON"))
+        .collect()
+}
+
+#[test]
+fn low_damping_trips_and_disagreeing_estimates_ask_the_operator() {
+    let dir = scratch("clearance-rules");
+    // Every mode of the first step is under 0.02 damping in part: a trip, latched, exit 3.
+    let rig = rig_with(&dir, "strict", &[("min_damping_ratio", "0.02")]);
+    let out = dir.join("trip.mcap");
+    let o = gustrig(&[
+        "run",
+        "--plan",
+        "rig-config/plans/flutter-clearance.toml",
+        "--rig",
+        rig.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+        "--force",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("measured damping below"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let c = json_of(&gustrig(&[
+        "clearance",
+        out.to_str().expect("utf8"),
+        "--json",
+    ]));
+    assert_eq!(c["steps"].as_array().map(Vec::len), Some(1), "{c}");
+    assert_eq!(c["steps"][0]["decision"]["action"], "trip");
+    assert!(c["stop_reason"].as_str().expect("reason").contains("trip"));
+    // Any disagreement asks: the virtual operator resumes each time and the clearance goes on.
+    let rig = rig_with(&dir, "ask", &[("clearance_disagreement_factor", "1.0")]);
+    let out = dir.join("ask.mcap");
+    let o = gustrig(&[
+        "run",
+        "--plan",
+        "rig-config/plans/flutter-clearance.toml",
+        "--rig",
+        rig.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+        "--force",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let ev = events_of(&out);
+    let asks = ev.iter().filter(|e| e["event"] == "clearance_ask").count();
+    let resumes = ev.iter().filter(|e| e["operator"] == "Resume").count();
+    assert!(asks >= 2, "asks {asks}");
+    assert!(
+        resumes >= asks,
+        "each ask answered: {resumes} resumes for {asks} asks"
+    );
+    assert!(ev.iter().any(|e| e["event"] == "clearance_ended"));
 }

@@ -110,7 +110,11 @@ impl LiveTracker {
         s.target_airspeed_mps = rec.target_airspeed_mps;
         s.gust_frequency_hz = rec.gust_frequency_hz;
         s.recording = u8::from(rec.recording);
-        s.prompt_waiting = u8::from(rec.phase == Phase::Prompt);
+        // A clearance holding on disagreeing estimates waits for the operator as a prompt does.
+        s.prompt_waiting = u8::from(
+            rec.phase == Phase::Prompt
+                || (rec.phase == Phase::Verdict && rec.state == SupervisorState::Holding),
+        );
         s.set_state(&state_name(rec.state));
         s.set_phase(&phase_name(rec.phase));
         match rec.trip {

@@ -567,6 +567,20 @@ fn shell_events(
         let mut prompt = None;
         let text = match e {
             Event::Tripped { trip } => format!("TRIP: {}", trip.describe()),
+            // Estimates disagree: the operator decides, as at a prompt.
+            Event::ClearanceAsk {
+                segment,
+                step,
+                airspeed_mps,
+            } => {
+                let p = format!(
+                    "flutter clearance step {step}: the measured and model flutter speeds \
+                     disagree; resume to step to {airspeed_mps:.2} m/s, or abort"
+                );
+                let text = format!("PROMPT: {p}");
+                prompt = Some((segment, p));
+                text
+            }
             Event::PromptWaiting { segment } => {
                 let p = segments
                     .get(segment as usize)
