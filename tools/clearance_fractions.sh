@@ -6,7 +6,8 @@
 # speed, its lower bound, the error and whether the bound is below the truth.
 #
 # Usage: [LAST=N] tools/clearance_fractions.sh [SEEDS...]   (default seed 1; LAST: fit only the
-# last N steps, gustrig clearance --last-steps)
+# last N steps, gustrig clearance --last-steps; GUST scales the truth plant's gust,
+# truth.gust_amplitude_scale)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -q
@@ -21,7 +22,7 @@ for c in "${cases[@]}"; do
     read -r gj dmp bb <<<"$c"
     rig="$tmp/rig.toml"
     sed -e "s/^gj_scale = .*/gj_scale = $gj/" -e "s/^damping_scale = .*/damping_scale = $dmp/" \
-        -e "s/^second_bibeam_mode = .*/second_bibeam_mode = $bb/" rig-config/duke-hale.toml > "$rig"
+        -e "s/^second_bibeam_mode = .*/second_bibeam_mode = $bb/" ${GUST:+-e "s/^gust_amplitude_scale = .*/gust_amplitude_scale = $GUST/"} rig-config/duke-hale.toml > "$rig"
     uf=$("$bin" flutter --rig "$rig" --support l-29.7cm --truth --json |
         python3 -c "import json,sys; print(json.load(sys.stdin)['flutter_speed_mps'])")
     python3 - "$uf" > "$tmp/plan.toml" <<'PY'

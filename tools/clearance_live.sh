@@ -5,7 +5,7 @@
 # speed (`gustrig flutter --truth`). One line per case; "reached" is highest step / truth U_F.
 #
 # Usage: [MARGIN=1.15] tools/clearance_live.sh [SEEDS...]   (default seed 1; MARGIN overrides
-# safety.clearance_margin)
+# safety.clearance_margin; GUST scales the truth plant's gust, truth.gust_amplitude_scale)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -q
@@ -20,7 +20,7 @@ for c in "${cases[@]}"; do
     read -r gj dmp bb <<<"$c"
     rig="$tmp/rig.toml"
     sed -e "s/^gj_scale = .*/gj_scale = $gj/" -e "s/^damping_scale = .*/damping_scale = $dmp/" \
-        -e "s/^second_bibeam_mode = .*/second_bibeam_mode = $bb/" ${MARGIN:+-e "s/^clearance_margin = .*/clearance_margin = $MARGIN/"} rig-config/duke-hale.toml > "$rig"
+        -e "s/^second_bibeam_mode = .*/second_bibeam_mode = $bb/" ${MARGIN:+-e "s/^clearance_margin = .*/clearance_margin = $MARGIN/"} ${GUST:+-e "s/^gust_amplitude_scale = .*/gust_amplitude_scale = $GUST/"} rig-config/duke-hale.toml > "$rig"
     uf=$("$bin" flutter --rig "$rig" --support l-29.7cm --truth --json |
         python3 -c "import json,sys; print(json.load(sys.stdin)['flutter_speed_mps'])")
     for seed in "${seeds[@]}"; do
