@@ -2,6 +2,7 @@
 //! classification into exit codes happens here.
 
 mod bench;
+mod calibrate;
 mod can_cmd;
 mod clearance_cmd;
 mod config_cmd;
@@ -75,6 +76,11 @@ enum Command {
     Replay(replay::ReplayArgs),
     /// Salvage a session whose writer died into a finished MCAP.
     Recover(recover::RecoverArgs),
+    /// Fit the rig's inputs to sessions (the gust generator's calibration).
+    Calibrate {
+        #[command(subcommand)]
+        command: calibrate::CalibrateCommand,
+    },
     /// The paper's computations with the model alone, in parallel, optionally sharded
     /// (CSV, PNG, SVG, summary.json).
     Study {
@@ -131,6 +137,7 @@ fn main() {
         Command::Monitor(a) => monitor::run(a),
         Command::Report(a) => report::run(a),
         Command::Recover(a) => recover::run(a),
+        Command::Calibrate { command } => calibrate::run(command),
         Command::Replay(a) => replay::run(a),
         Command::Clearance(a) => clearance_cmd::run(a),
     };

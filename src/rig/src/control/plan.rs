@@ -90,6 +90,19 @@ pub enum Point {
         period_s: f64,
         repeats: u32,
     },
+    /// Gust-generator calibration: a dwell at every frequency of the grid at each airspeed of
+    /// the list, recording the gust probe (`gustrig calibrate gust`).
+    #[serde(rename = "gust_calibration")]
+    GustCalibration {
+        airspeeds_mps: Vec<f64>,
+        frequencies_hz: Vec<f64>,
+        #[serde(default)]
+        support: Option<String>,
+        #[serde(default)]
+        theta0_deg: f64,
+        settle_s: f64,
+        record_s: f64,
+    },
     /// Flutter clearance: airspeed steps from `start_airspeed_mps` upward, each excited by
     /// the sweep and recorded; the next step comes from the live identification's verdict.
     Clearance {
@@ -404,6 +417,64 @@ impl TestPlan {
                         prompt: None,
                         clearance: None,
                     });
+                }
+                Point::GustCalibration {
+                    airspeeds_mps,
+                    frequencies_hz,
+                    support,
+                    theta0_deg,
+                    settle_s,
+                    record_s,
+                } => {
+                    check_theta(*theta0_deg)?;
+                    check_dur("settle_s", *settle_s, 0.0)?;
+                    check_dur("record_s", *record_s, 1.0)?;
+                    if airspeeds_mps.is_empty() {
+                        return Err(bad(
+                            i,
+                            "airspeeds_mps",
+                            "[]".into(),
+                            "at least one airspeed",
+                        ));
+                    }
+                    if frequencies_hz.len() < 2 {
+                        return Err(bad(
+                            i,
+                            "frequencies_hz",
+                            format!("{frequencies_hz:?}"),
+                            "at least two gust frequencies (the convection delay is a phase slope)",
+                        ));
+                    }
+                    for u in airspeeds_mps {
+                        check_u(*u)?;
+                    }
+                    for f in frequencies_hz {
+                        if !(f.is_finite() && *f > 0.0 && *f <= 60.0) {
+                            return Err(bad(
+                                i,
+                                "frequencies_hz",
+                                f.to_string(),
+                                "gust frequencies in (0, 60] Hz",
+                            ));
+                        }
+                    }
+                    // Named as harmonic dwells: every reader of a session treats them as such.
+                    for u in airspeeds_mps {
+                        for f in frequencies_hz {
+                            segments.push(Segment {
+                                point_index: i,
+                                label: format!("harmonic {f} Hz at {u} m/s (gust calibration)"),
+                                airspeed_mps: Some(*u),
+                                support: support.clone(),
+                                theta0_deg: *theta0_deg,
+                                excitation: Excitation::Harmonic { frequency_hz: *f },
+                                settle_ticks: ticks(*settle_s),
+                                record_ticks: ticks(*record_s).max(1),
+                                prompt: None,
+                                clearance: None,
+                            });
+                        }
+                    }
                 }
                 Point::Clearance {
                     start_airspeed_mps,
@@ -791,6 +862,27 @@ record_s = 1.0
         assert_eq!(c[1], (Some("a".into()), 0.0));
         assert_eq!(c[3], (Some("a".into()), 1.0));
         assert_eq!(c[5], (Some("b".into()), 1.0));
+    }
+
+    #[test]
+    fn a_gust_calibration_is_a_dwell_per_airspeed_and_frequency() {
+        let t = "[plan]\nname = \"g\"\n[[point]]\nkind = \"gust_calibration\"\n\
+                 airspeeds_mps = [18.5, 25.0]\nfrequencies_hz = [5.0, 10.0, 20.0]\n\
+                 settle_s = 1.0\nrecord_s = 4.0\n";
+        let p = TestPlan::from_toml_str(t, "g.toml").expect("valid");
+        assert_eq!(p.segments.len(), 6);
+        assert_eq!(p.segments[4].airspeed_mps, Some(25.0));
+        assert_eq!(
+            p.segments[4].excitation,
+            Excitation::Harmonic { frequency_hz: 10.0 }
+        );
+        assert!(p.segments[4].label.starts_with("harmonic 10 Hz at 25 m/s"));
+        let e = TestPlan::from_toml_str(&t.replace("[5.0, 10.0, 20.0]", "[5.0]"), "g.toml")
+            .expect_err("one frequency");
+        assert!(e.to_string().contains("point[0].frequencies_hz"), "{e}");
+        let e = TestPlan::from_toml_str(&t.replace("[18.5, 25.0]", "[18.5, 120.0]"), "g.toml")
+            .expect_err("speed");
+        assert!(e.to_string().contains("point[0].airspeed_mps = 120"), "{e}");
     }
 
     #[test]

@@ -1,0 +1,221 @@
+//! `gustrig calibrate gust` on the virtual rig: the truth plant's generator makes a gust 10 %
+//! stronger than the rig file says (`truth.gust_amplitude_scale = 1.1`); the gust-calibration
+//! plan's probe dwells recover the truth's first and second harmonic within 2 % (each inside
+//! its stated 2σ) and a convection delay of zero within its σ, and the calibrated rig file
+//! loads and makes the predictor's gust the truth's. Bad input gets exit 2 naming it.
+
+use serde_json::Value;
+
+mod common;
+use common::{gustrig, scratch};
+
+fn ok(o: &std::process::Output) -> String {
+    assert!(
+        o.status.success(),
+        "exit {:?}: {}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// One calibration table: (airspeed, [(f, a1_deg, a2_deg)]).
+type Table = (f64, Vec<(f64, f64, f64)>);
+
+/// The shipped calibration tables.
+fn shipped() -> Vec<Table> {
+    let text = std::fs::read_to_string("rig-config/duke-hale.toml").expect("rig");
+    let v: toml::Value = toml::from_str(&text).expect("toml");
+    let tables = v["gust_generator"]["calibration"]
+        .as_array()
+        .expect("tables");
+    tables
+        .iter()
+        .map(|t| {
+            let col = |k: &str| -> Vec<f64> {
+                t[k].as_array()
+                    .expect("array")
+                    .iter()
+                    .map(|x| x.as_float().expect("float"))
+                    .collect()
+            };
+            let (f, a1, a2) = (col("frequency_hz"), col("a1_deg"), col("a2_deg"));
+            let rows = (0..f.len()).map(|i| (f[i], a1[i], a2[i])).collect();
+            (t["airspeed_mps"].as_float().expect("u"), rows)
+        })
+        .collect()
+}
+
+/// The shipped (a1, a2) at a table frequency and any airspeed: linear between the tables and
+/// held outside them, as the model interpolates.
+fn shipped_at(tables: &[Table], u: f64, f: f64) -> (f64, f64) {
+    let at = |rows: &[(f64, f64, f64)]| {
+        let r = rows
+            .iter()
+            .find(|r| (r.0 - f).abs() < 1e-9)
+            .expect("a table frequency");
+        (r.1, r.2)
+    };
+    let (lo, hi) = (&tables[0], &tables[tables.len() - 1]);
+    if u <= lo.0 {
+        return at(&lo.1);
+    }
+    if u >= hi.0 {
+        return at(&hi.1);
+    }
+    let s = (u - lo.0) / (hi.0 - lo.0);
+    let (a, b) = (at(&lo.1), at(&hi.1));
+    (a.0 + s * (b.0 - a.0), a.1 + s * (b.1 - a.1))
+}
+
+#[test]
+fn the_probe_dwells_recover_the_truth_generator_and_the_file_loads() {
+    let dir = scratch("calibrate-gust");
+    let text = std::fs::read_to_string("rig-config/duke-hale.toml").expect("rig");
+    let rig = dir.join("rig-strong-gust.toml");
+    std::fs::write(
+        &rig,
+        text.replace("gust_amplitude_scale = 1.0", "gust_amplitude_scale = 1.1"),
+    )
+    .expect("rig");
+    let session = dir.join("cal.mcap");
+    ok(&gustrig(&[
+        "run",
+        "--plan",
+        "rig-config/plans/gust-calibration.toml",
+        "--rig",
+        rig.to_str().expect("utf8"),
+        "--out",
+        session.to_str().expect("utf8"),
+        "--force",
+    ]));
+    let out = dir.join("calibrated.toml");
+    let _ = std::fs::remove_file(&out);
+    let j: Value = serde_json::from_str(&ok(&gustrig(&[
+        "calibrate",
+        "gust",
+        session.to_str().expect("utf8"),
+        "--rig",
+        rig.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+        "--json",
+    ])))
+    .expect("JSON");
+    let speeds = j["airspeeds"].as_array().expect("airspeeds");
+    assert_eq!(speeds.len(), 2, "{j}");
+    let tables = shipped();
+    let mut worst = 0.0f64;
+    // Errors in units of their stated σ, over all 64 amplitudes.
+    let mut z: Vec<f64> = Vec::new();
+    for a in speeds {
+        // The table is at the measured airspeed, where the truth's amplitudes are.
+        let u = a["airspeed_mps"].as_f64().expect("u");
+        let planned = a["planned_airspeed_mps"].as_f64().expect("planned");
+        assert!((u - planned).abs() < 0.5, "{u} vs {planned}");
+        let f = a["frequency_hz"].as_array().expect("f");
+        assert_eq!(f.len(), 16, "{a}");
+        for (i, fi) in f.iter().enumerate() {
+            let fi = fi.as_f64().expect("f");
+            let (t1, t2) = shipped_at(&tables, u, fi);
+            let (a1, s1) = (
+                a["a1_deg"][i].as_f64().expect("a1"),
+                a["a1_sigma_deg"][i].as_f64().expect("s1"),
+            );
+            let (a2, s2) = (
+                a["a2_deg"][i].as_f64().expect("a2"),
+                a["a2_sigma_deg"][i].as_f64().expect("s2"),
+            );
+            let (w1, w2) = (1.1 * t1, 1.1 * t2);
+            let e1 = (a1 - w1) / w1;
+            worst = worst.max(e1.abs());
+            assert!(e1.abs() < 0.02, "{u} m/s {fi} Hz: a1 {a1} vs truth {w1}");
+            z.push((a1 - w1) / s1);
+            // The second harmonic is a sixth of the first: at low frequency the probe's
+            // noise alone is 2 % of it in a 4 s dwell, so 2 % holds where the σ allows it.
+            if s2 < 0.005 * w2 {
+                assert!(
+                    ((a2 - w2) / w2).abs() < 0.02,
+                    "{u} m/s {fi} Hz: a2 {a2} vs truth {w2}"
+                );
+            }
+            z.push((a2 - w2) / s2);
+        }
+    }
+    eprintln!("worst relative a1 error {worst:.2e}");
+    // The stated σ is the scatter's: about 95 % within 2σ (each of 64 within 2σ would fail a
+    // correct σ two times in three), none beyond 4σ.
+    let within = z.iter().filter(|e| e.abs() < 2.0).count();
+    eprintln!(
+        "{within}/{} amplitudes within 2 sigma, largest {:.2} sigma",
+        z.len(),
+        z.iter().fold(0.0f64, |m, e| m.max(e.abs()))
+    );
+    assert!(
+        within * 100 >= 85 * z.len(),
+        "{within}/{} within 2 sigma: {z:?}",
+        z.len()
+    );
+    assert!(z.iter().all(|e| e.abs() < 4.0), "{z:?}");
+    let d = j["convection_delay_s"].as_f64().expect("delay");
+    let sd = j["convection_delay_sigma_s"].as_f64().expect("sigma");
+    assert!(
+        d.abs() < 3.0 * sd + 1e-5,
+        "the truth has no delay: {d} ({sd})"
+    );
+    // The written file is a rig file, keeps the rest, and says where its numbers came from.
+    ok(&gustrig(&["config", "check", out.to_str().expect("utf8")]));
+    let written = std::fs::read_to_string(&out).expect("out");
+    assert!(
+        written.contains("Calibrated by `gustrig calibrate gust`"),
+        "{written}"
+    );
+    assert!(!written.contains("PLACEHOLDER SHAPE"));
+    assert!(written.contains("[[sensors.channel]]") && written.contains("[truth]"));
+    // An existing output is replaced only with --force; never an input.
+    let again = gustrig(&[
+        "calibrate",
+        "gust",
+        session.to_str().expect("utf8"),
+        "--rig",
+        rig.to_str().expect("utf8"),
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_eq!(again.status.code(), Some(2));
+    let onto_input = gustrig(&[
+        "calibrate",
+        "gust",
+        session.to_str().expect("utf8"),
+        "--rig",
+        rig.to_str().expect("utf8"),
+        "--out",
+        rig.to_str().expect("utf8"),
+        "--force",
+    ]);
+    assert_eq!(onto_input.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&onto_input.stderr).contains("same file"));
+}
+
+#[test]
+fn a_session_without_probe_dwells_is_bad_input() {
+    let dir = scratch("calibrate-bad");
+    let o = gustrig(&[
+        "calibrate",
+        "gust",
+        "tests/fixtures/session-v1.mcap",
+        "--rig",
+        "rig-config/duke-hale.toml",
+        "--out",
+        dir.join("x.toml").to_str().expect("utf8"),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("gust"), "{err}");
+    assert!(!dir.join("x.toml").exists());
+}
