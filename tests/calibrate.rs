@@ -172,6 +172,51 @@ fn the_probe_dwells_recover_the_truth_generator_and_the_file_loads() {
     );
     assert!(!written.contains("PLACEHOLDER SHAPE"));
     assert!(written.contains("[[sensors.channel]]") && written.contains("[truth]"));
+    // Closing the loop: the quickstart under the same truth, replayed with the calibrated
+    // file, predicts the measured gust response that the shipped calibration underpredicts.
+    let qs = dir.join("quickstart.mcap");
+    ok(&gustrig(&[
+        "run",
+        "--plan",
+        "rig-config/plans/quickstart.toml",
+        "--rig",
+        rig.to_str().expect("utf8"),
+        "--out",
+        qs.to_str().expect("utf8"),
+        "--force",
+    ]));
+    let replay = ok(&gustrig(&[
+        "replay",
+        qs.to_str().expect("utf8"),
+        "--rig",
+        out.to_str().expect("utf8"),
+    ]));
+    let mut point = String::new();
+    let mut compared = 0;
+    for line in replay.lines() {
+        if !line.starts_with("  ") {
+            point = line.to_string();
+            continue;
+        }
+        let name = line.split_whitespace().next().unwrap_or("");
+        let nums: Vec<f64> = line
+            .split('|')
+            .filter_map(|c| c.split_whitespace().last()?.parse().ok())
+            .collect();
+        // The flap accelerometers: the root displacement at 25 Hz is dominated by the
+        // bi-beam mode the model lacks, whatever the gust.
+        let flap = name == "midspan_flap_accel_mps2" || name == "tip_flap_accel_mps2";
+        if !point.starts_with("harmonic") || nums.len() != 3 || !flap {
+            continue;
+        }
+        let (measured, logged, new) = (nums[0], nums[1], nums[2]);
+        assert!(
+            (new / measured - 1.0).abs() < 0.5 * (logged / measured - 1.0).abs(),
+            "{point}: measured {measured}, shipped calibration {logged}, calibrated {new}"
+        );
+        compared += 1;
+    }
+    assert!(compared >= 4, "{replay}");
     // An existing output is replaced only with --force; never an input.
     let again = gustrig(&[
         "calibrate",
