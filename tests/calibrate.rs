@@ -264,3 +264,111 @@ fn a_session_without_probe_dwells_is_bad_input() {
     assert!(err.contains("gust"), "{err}");
     assert!(!dir.join("x.toml").exists());
 }
+
+#[test]
+fn model_updating_recovers_the_truth_stiffness_and_damping_from_the_ten_minute_plan() {
+    let dir = scratch("calibrate-model");
+    let text = std::fs::read_to_string("rig-config/duke-hale.toml").expect("rig");
+    // A truth 8 % softer in torsion and 20 % more damped than the file, without the bi-beam
+    // mode (no parameter of the model could absorb it).
+    let truth_rig = dir.join("rig-truth.toml");
+    std::fs::write(
+        &truth_rig,
+        text.replace("gj_scale = 0.97", "gj_scale = 0.92")
+            .replace("damping_scale = 1.0", "damping_scale = 1.2")
+            .replace("second_bibeam_mode = true", "second_bibeam_mode = false"),
+    )
+    .expect("rig");
+    let session = dir.join("ten.mcap");
+    ok(&gustrig(&[
+        "run",
+        "--plan",
+        "rig-config/plans/ten-minutes.toml",
+        "--rig",
+        truth_rig.to_str().expect("utf8"),
+        "--out",
+        session.to_str().expect("utf8"),
+        "--force",
+    ]));
+    let out = dir.join("fitted.toml");
+    let j: Value = serde_json::from_str(&ok(&gustrig(&[
+        "calibrate",
+        "model",
+        session.to_str().expect("utf8"),
+        "--rig",
+        "rig-config/duke-hale.toml",
+        "--fit",
+        "wing.gj_n_m2,wing.damping_ratio_flap,wing.damping_ratio_torsion,gust.amplitude_scale",
+        "--out",
+        out.to_str().expect("utf8"),
+        "--force",
+        "--json",
+    ])))
+    .expect("JSON");
+    let param = |k: &str| {
+        j["parameters"]
+            .as_array()
+            .expect("parameters")
+            .iter()
+            .find(|p| p["key"] == k)
+            .cloned()
+            .unwrap_or_else(|| panic!("{k} in {j}"))
+    };
+    // The gust scale comes out about 3 % high whatever the truth's (the predictor's
+    // response to the same gust is that much weaker than the truth plant's: EXPERIMENTS.md);
+    // fitted beside the structure, it keeps that out of the damping.
+    let truth = [
+        ("wing.gj_n_m2", 1.178 * 0.92, 0.01),
+        ("wing.damping_ratio_flap", 0.02 * 1.2, 0.10),
+        ("wing.damping_ratio_torsion", 0.031 * 1.2, 0.10),
+        ("gust.amplitude_scale", 1.0, 0.05),
+    ];
+    for (k, want, tol) in truth {
+        let p = param(k);
+        let got = p["fitted"].as_f64().expect("fitted");
+        assert!(
+            (got / want - 1.0).abs() < tol,
+            "{k}: fitted {got} vs truth {want} (tolerance {tol}): {p}"
+        );
+        assert!(
+            p["sigma"]
+                .as_f64()
+                .is_some_and(|s| s > 0.0 && s.is_finite()),
+            "{p}"
+        );
+        assert_eq!(p["determined"], true, "{p}");
+    }
+    // The update removes most of the first-harmonic residual on every flap channel.
+    for ch in [
+        "midspan_flap_accel_mps2",
+        "tip_flap_accel_mps2",
+        "body_flap_accel_mps2",
+    ] {
+        let (b, a) = (
+            j["residual_rms_before"][ch].as_f64().expect("before"),
+            j["residual_rms_after"][ch].as_f64().expect("after"),
+        );
+        assert!(a < 0.5 * b, "{ch}: residual {b} -> {a}");
+    }
+    assert_eq!(j["correlations"].as_array().map(Vec::len), Some(4));
+    ok(&gustrig(&["config", "check", out.to_str().expect("utf8")]));
+    let written = std::fs::read_to_string(&out).expect("fitted file");
+    assert!(
+        written.contains("fitted by `gustrig calibrate model`"),
+        "{written}"
+    );
+    // A key the fit does not know is bad input naming it.
+    let bad = gustrig(&[
+        "calibrate",
+        "model",
+        session.to_str().expect("utf8"),
+        "--rig",
+        "rig-config/duke-hale.toml",
+        "--fit",
+        "wing.span_m",
+        "--out",
+        dir.join("x.toml").to_str().expect("utf8"),
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--fit wing.span_m"));
+}

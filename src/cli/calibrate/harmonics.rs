@@ -48,6 +48,16 @@ impl HarmonicAccumulator {
         self.airspeed_sum += airspeed_mps;
     }
 
+    /// The (sin, cos) coefficients of the first and second harmonic and the σ of one
+    /// coefficient (the residual's, through the normal matrix); None as for [`Self::fit`].
+    pub fn coefficients(&self) -> Option<([f64; 4], f64)> {
+        let h = self.fit()?;
+        let inv = self.xtx.try_inverse()?;
+        let b = inv * self.xty;
+        let s = h.residual_rms_rad * inv[(1, 1)].max(inv[(2, 2)]).sqrt();
+        Some(([b[1], b[2], b[3], b[4]], s))
+    }
+
     /// None when the samples do not determine the harmonics (too few, or the phase did not
     /// turn: a cylinder at rest).
     pub fn fit(&self) -> Option<Harmonics> {

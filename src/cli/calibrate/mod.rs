@@ -3,6 +3,7 @@
 
 mod gust;
 mod harmonics;
+mod model;
 mod rig_text;
 
 use clap::Subcommand;
@@ -14,11 +15,15 @@ pub enum CalibrateCommand {
     /// Fit the gust generator's calibration (first and second harmonic per airspeed and
     /// frequency, convection delay) to gust-probe dwells; write a calibrated rig file.
     Gust(gust::GustArgs),
+    /// Fit rig-file parameters (stiffness, damping, support, gust scale) to the sessions'
+    /// harmonic dwells; write the fitted rig file with σ and correlations.
+    Model(model::ModelArgs),
 }
 
 pub fn run(c: CalibrateCommand) -> CmdResult {
     match c {
         CalibrateCommand::Gust(a) => gust::run(a),
+        CalibrateCommand::Model(a) => model::run(a),
     }
 }
 

@@ -1,0 +1,674 @@
+//! `gustrig calibrate model SESSION.mcap... --rig RIG --fit KEY,... --out FITTED.toml`:
+//! model updating. The sessions' harmonic dwells give, per channel, the measured first and
+//! second harmonic against the gust phase (the same regression as the gust calibration); the
+//! predictor, run over each session's ticks (re-simulated by the control step from the logged
+//! frames, as replay does) with the rig file's parameters changed, gives the predicted ones.
+//! Levenberg–Marquardt on the parameters' relative changes minimises the noise-weighted
+//! difference; σ and correlations come from the Jacobian at the optimum, so a parameter the
+//! dwells do not determine shows as such instead of a confident value.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, anyhow};
+use clap::Args;
+use gustrig_config::{RigConfig, SupportSelect};
+use gustrig_rig::control::plan::Excitation;
+use gustrig_rig::control::{CHANNELS, Controller, TestPlan, TickRecord};
+use gustrig_telemetry::Topic;
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::harmonics::HarmonicAccumulator;
+use crate::exit::{CmdResult, Failure, bad_input, runtime};
+
+/// Channels the predictor predicts (the gust angle, the sixth, is its input).
+const N: usize = 5;
+
+#[derive(Debug, Args)]
+pub struct ModelArgs {
+    /// Sessions with harmonic dwells (e.g. rig-config/plans/ten-minutes.toml).
+    #[arg(required = true)]
+    pub sessions: Vec<PathBuf>,
+    /// The rig file whose parameters are updated.
+    #[arg(long)]
+    pub rig: PathBuf,
+    /// Rig-file keys to fit, comma-separated: wing.gj_n_m2, wing.ei_flap_n_m2,
+    /// wing.damping_ratio_flap, wing.damping_ratio_lag, wing.damping_ratio_torsion,
+    /// root.kr_n_per_m (the sessions' support), gust.amplitude_scale.
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub fit: Vec<String>,
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub force: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+const KEYS: [&str; 7] = [
+    "wing.gj_n_m2",
+    "wing.ei_flap_n_m2",
+    "wing.damping_ratio_flap",
+    "wing.damping_ratio_lag",
+    "wing.damping_ratio_torsion",
+    "root.kr_n_per_m",
+    "gust.amplitude_scale",
+];
+
+/// One dwell: its session, frequency and the record's tick indices.
+#[derive(Debug, Clone)]
+struct Dwell {
+    label: String,
+    /// Index of the session in the list, and the tick the predictor starts at for this dwell
+    /// (a lead before its record: the model starts from its static equilibrium).
+    session: usize,
+    run_from: usize,
+    ticks: Vec<usize>,
+    /// Measured (sin, cos) coefficients of the 1f and 2f lines per channel, and their σ.
+    measured: [[f64; 4]; N],
+    sigma: [f64; N],
+}
+
+struct SessionData {
+    name: String,
+    plan: TestPlan,
+    records: Vec<TickRecord>,
+    /// The support the plan runs (the fitted kr is this one's).
+    support: SupportSelect,
+    dwells: Vec<Dwell>,
+}
+
+#[derive(Debug, Serialize)]
+struct ParamOut {
+    key: String,
+    initial: f64,
+    fitted: f64,
+    sigma: f64,
+    /// σ relative to the fitted value above 20 % or a correlation above 0.95: the dwells do
+    /// not determine it.
+    determined: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct ModelOut {
+    parameters: Vec<ParamOut>,
+    residual_rms_before: serde_json::Map<String, serde_json::Value>,
+    residual_rms_after: serde_json::Map<String, serde_json::Value>,
+    correlations: Vec<Vec<f64>>,
+    dwells: usize,
+    model_evaluations: usize,
+    iterations: usize,
+    reduced_chi_square: f64,
+    wall_s: f64,
+    sessions: Vec<String>,
+    out: String,
+}
+
+/// Harmonic coefficients of each channel against the gust phase over a dwell's ticks.
+fn lines(values: &mut dyn Iterator<Item = (f64, [f64; N])>) -> Option<([[f64; 4]; N], [f64; N])> {
+    let mut acc: [HarmonicAccumulator; N] = std::array::from_fn(|_| HarmonicAccumulator::default());
+    for (psi, v) in values {
+        for c in 0..N {
+            acc[c].push(psi, v[c], 0.0);
+        }
+    }
+    let mut out = [[0.0; 4]; N];
+    let mut sigma = [0.0; N];
+    for c in 0..N {
+        let (coef, s) = acc[c].coefficients()?;
+        out[c] = coef;
+        sigma[c] = s;
+    }
+    Some((out, sigma))
+}
+
+/// Rig time the predictor runs before a dwell's record, for its start from the static
+/// equilibrium to settle (the record itself then averages whole cycles).
+const LEAD_TICKS: usize = 3 * 256;
+
+fn read_session(path: &std::path::Path, index: usize, ratio: f64) -> Result<SessionData, Failure> {
+    let name = path.display().to_string();
+    let s = gustrig_session::read_session(path).map_err(bad_input)?;
+    let inputs = crate::replay::StepInputs::read(&s, &name)?;
+    if s.metadata
+        .get(gustrig_session::PREDICTOR_TIME_KEY)
+        .map(String::as_str)
+        == Some(gustrig_session::PREDICTOR_TIME_SYNC)
+    {
+        return Err(bad_input(anyhow!(
+            "{name}: a real-clock session (predictor fed at SYNC times): model updating reads \
+             virtual-clock sessions only so far; replay it first or use a virtual rehearsal"
+        )));
+    }
+    let n = s.topic(Topic::Tick.name()).len();
+    let mut controller = Controller::new(&inputs.plan, inputs.limits.clone());
+    let records: Vec<TickRecord> = (0..n as u64)
+        .map(|k| controller.step(&inputs.tick(k)).record)
+        .collect();
+    let plan = inputs.plan.clone();
+    let mut dwells = Vec::new();
+    for (i, seg) in plan.segments.iter().enumerate() {
+        let Excitation::Harmonic { .. } = seg.excitation else {
+            continue;
+        };
+        let ticks: Vec<usize> = records
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.recording && r.segment as usize == i)
+            .map(|(k, _)| k)
+            .collect();
+        let vals = ticks.iter().map(|&k| {
+            let r = &records[k];
+            let mut v = [0.0; N];
+            v.copy_from_slice(&r.values[..N]);
+            (ratio * r.cylinder_angle_rad, v)
+        });
+        if let Some((measured, sigma)) = lines(&mut vals.into_iter()) {
+            let run_from = ticks.first().map_or(0, |t| t.saturating_sub(LEAD_TICKS));
+            dwells.push(Dwell {
+                label: seg.label.clone(),
+                session: index,
+                run_from,
+                ticks,
+                measured,
+                sigma,
+            });
+        }
+    }
+    let support = plan
+        .segments
+        .iter()
+        .find_map(|s| s.support.clone())
+        .map(SupportSelect::Named)
+        .unwrap_or(SupportSelect::Default);
+    Ok(SessionData {
+        name,
+        plan,
+        records,
+        support,
+        dwells,
+    })
+}
+
+/// The rig with the parameters at `base × (1 + x)`.
+fn rig_at(
+    base: &RigConfig,
+    keys: &[String],
+    x: &[f64],
+    support: &SupportSelect,
+) -> Result<RigConfig, String> {
+    let mut cfg = base.clone();
+    for (k, dx) in keys.iter().zip(x) {
+        let f = 1.0 + dx;
+        if f <= 0.05 {
+            return Err(format!(
+                "{k}: the fit drove it below 5 % of its initial value"
+            ));
+        }
+        match k.as_str() {
+            "wing.gj_n_m2" => cfg.wing.gj_n_m2 *= f,
+            "wing.ei_flap_n_m2" => cfg.wing.ei_flap_n_m2 *= f,
+            "wing.damping_ratio_flap" => cfg.wing.damping_ratio_flap *= f,
+            "wing.damping_ratio_lag" => cfg.wing.damping_ratio_lag *= f,
+            "wing.damping_ratio_torsion" => cfg.wing.damping_ratio_torsion *= f,
+            "root.kr_n_per_m" => {
+                let name = match support {
+                    SupportSelect::Named(n) => Some(n.clone()),
+                    _ => Some(cfg.root.default_support.clone()),
+                };
+                let s = cfg
+                    .root
+                    .support
+                    .iter_mut()
+                    .find(|s| Some(&s.name) == name.as_ref())
+                    .ok_or_else(|| {
+                        "root.kr_n_per_m: the sessions' support is not in the rig file".to_string()
+                    })?;
+                s.kr_n_per_m *= f;
+            }
+            "gust.amplitude_scale" => {
+                for c in &mut cfg.gust_generator.calibration {
+                    c.a1_deg.iter_mut().for_each(|v| *v *= f);
+                    c.a2_deg.iter_mut().for_each(|v| *v *= f);
+                }
+            }
+            other => return Err(format!("unknown key {other}")),
+        }
+    }
+    Ok(cfg)
+}
+
+/// Predicted lines of every dwell at `x`, the dwells in parallel (each its own predictor),
+/// seen through each channel's anti-alias filter as the DAQ measures them.
+fn predict(
+    base: &RigConfig,
+    keys: &[String],
+    x: &[f64],
+    sessions: &[SessionData],
+    dwells: &[&Dwell],
+    ratio: f64,
+) -> Result<Vec<[[f64; 4]; N]>, String> {
+    let cfgs: Vec<RigConfig> = sessions
+        .iter()
+        .map(|sd| rig_at(base, keys, x, &sd.support))
+        .collect::<Result<_, _>>()?;
+    // Building a predictor (modes, static equilibria) costs far more than a dwell's ticks:
+    // one per session, cloned fresh for each dwell.
+    let fresh: Vec<gustrig_rig::predictor::Predictor> = sessions
+        .iter()
+        .zip(&cfgs)
+        .map(|(sd, cfg)| gustrig_session::predictor_for(cfg, &sd.plan).map_err(|e| e.to_string()))
+        .collect::<Result<_, _>>()?;
+    dwells
+        .par_iter()
+        .map(|d| {
+            let sd = &sessions[d.session];
+            let cfg = &cfgs[d.session];
+            let mut p = fresh[d.session].clone();
+            let last = *d.ticks.last().ok_or("empty dwell")?;
+            let mut preds: Vec<(f64, [f64; N])> = Vec::with_capacity(d.ticks.len());
+            let mut next = 0;
+            // The dwell's model time starts at its first tick (the model would otherwise
+            // integrate from the session's start); the gust's phase is the cylinder's.
+            let t0 = sd.records[d.run_from].time_ns;
+            for k in d.run_from..=last {
+                let r = &sd.records[k];
+                let pr = p
+                    .on_tick_at(r, r.time_ns - t0)
+                    .map_err(|e| format!("{}: tick {k}: {e}", sd.name))?;
+                if d.ticks.get(next) == Some(&k) {
+                    preds.push((ratio * r.cylinder_angle_rad, pr.predicted.map(f64::from)));
+                    next += 1;
+                }
+            }
+            let (mut l, _) = lines(&mut preds.into_iter())
+                .ok_or_else(|| format!("{}: {}: no prediction", sd.name, d.label))?;
+            let exc = sd.plan.segments[sd.records[last].segment as usize].excitation;
+            if let Excitation::Harmonic { frequency_hz } = exc {
+                for (c, line) in l.iter_mut().enumerate() {
+                    let cut = anti_alias_hz(cfg, c);
+                    for (h, j) in [(1.0, 0), (2.0, 2)] {
+                        let (g, ph) = super::harmonics::butterworth2(h * frequency_hz, cut);
+                        // (s + i k) x g e^{i ph}: y = A sin(ψ + φ) with s + i k = A e^{iφ}.
+                        let (s, k) = (line[j], line[j + 1]);
+                        let (cs, sn) = (ph.cos(), ph.sin());
+                        line[j] = g * (s * cs - k * sn);
+                        line[j + 1] = g * (s * sn + k * cs);
+                    }
+                }
+            }
+            Ok(l)
+        })
+        .collect()
+}
+
+/// The DAQ anti-alias cutoff of record channel `c` (0: none fitted, no filter).
+fn anti_alias_hz(cfg: &RigConfig, c: usize) -> f64 {
+    let name = CHANNELS[c]
+        .trim_end_matches("_mps2")
+        .trim_end_matches("_m")
+        .trim_end_matches("_rad");
+    cfg.sensors
+        .channel
+        .iter()
+        .find(|ch| ch.name == name)
+        .map_or(0.0, |ch| ch.anti_alias_hz)
+}
+
+fn residuals(pred: &[[[f64; 4]; N]], dwells: &[&Dwell]) -> DVector<f64> {
+    let mut r = Vec::with_capacity(pred.len() * N * 4);
+    for (p, d) in pred.iter().zip(dwells) {
+        for ((pc, mc), sc) in p.iter().zip(&d.measured).zip(&d.sigma) {
+            for (pj, mj) in pc.iter().zip(mc) {
+                r.push((pj - mj) / sc.max(1e-12));
+            }
+        }
+    }
+    DVector::from_vec(r)
+}
+
+/// Per channel, the RMS over dwells of |predicted - measured| first-harmonic amplitude (SI).
+fn residual_rms(
+    pred: &[[[f64; 4]; N]],
+    dwells: &[&Dwell],
+) -> serde_json::Map<String, serde_json::Value> {
+    let mut m = serde_json::Map::new();
+    for c in 0..N {
+        let ss: f64 = pred
+            .iter()
+            .zip(dwells)
+            .map(|(p, d)| {
+                (p[c][0] - d.measured[c][0]).powi(2) + (p[c][1] - d.measured[c][1]).powi(2)
+            })
+            .sum();
+        m.insert(
+            CHANNELS[c].to_string(),
+            serde_json::json!((ss / dwells.len().max(1) as f64).sqrt()),
+        );
+    }
+    m
+}
+
+pub fn run(a: ModelArgs) -> CmdResult {
+    let wall = std::time::Instant::now();
+    let mut inputs: Vec<(&str, &std::path::Path)> = vec![("--rig", a.rig.as_path())];
+    for s in &a.sessions {
+        inputs.push(("the session", s.as_path()));
+    }
+    crate::outputs::guard("--out", &a.out, &inputs, a.force)?;
+    for k in &a.fit {
+        if !KEYS.contains(&k.as_str()) {
+            return Err(bad_input(anyhow!(
+                "--fit {k}: expected keys among {}",
+                KEYS.join(", ")
+            )));
+        }
+    }
+    let mut keys = a.fit.clone();
+    keys.dedup();
+    let rig_text = std::fs::read_to_string(&a.rig)
+        .with_context(|| format!("reading {}", a.rig.display()))
+        .map_err(bad_input)?;
+    let base =
+        RigConfig::from_toml_str(&rig_text, &a.rig.display().to_string()).map_err(bad_input)?;
+    let ratio = base.gust_generator.frequency_ratio;
+    let sessions: Vec<SessionData> = a
+        .sessions
+        .iter()
+        .enumerate()
+        .map(|(i, p)| read_session(p, i, ratio))
+        .collect::<Result<_, _>>()?;
+    let dwells: Vec<&Dwell> = sessions.iter().flat_map(|s| s.dwells.iter()).collect();
+    if dwells.len() < keys.len() {
+        return Err(bad_input(anyhow!(
+            "{}: {} harmonic dwell(s) for {} parameter(s): model updating needs harmonic points \
+             (e.g. rig-config/plans/ten-minutes.toml)",
+            a.sessions
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            dwells.len(),
+            keys.len()
+        )));
+    }
+    let eval = |x: &[f64]| predict(&base, &keys, x, &sessions, &dwells, ratio);
+    let p = keys.len();
+    let mut x = vec![0.0; p];
+    let pred0 = eval(&x).map_err(|e| runtime(anyhow!(e)))?;
+    let before = residual_rms(&pred0, &dwells);
+    let mut r = residuals(&pred0, &dwells);
+    let mut cost = r.norm_squared();
+    let mut evaluations = 1;
+    let mut lambda = 1e-3;
+    let h = 1e-3;
+    let mut jac = DMatrix::<f64>::zeros(r.len(), p);
+    let mut iterations = 0;
+    for _ in 0..15 {
+        iterations += 1;
+        // The Jacobian's columns in parallel: one predictor run per parameter.
+        let cols: Vec<Result<DVector<f64>, String>> = (0..p)
+            .map(|j| {
+                let mut xj = x.clone();
+                xj[j] += h;
+                Ok((residuals(&eval(&xj)?, &dwells) - &r) / h)
+            })
+            .collect();
+        evaluations += p;
+        for (j, c) in cols.into_iter().enumerate() {
+            jac.set_column(j, &c.map_err(|e| runtime(anyhow!(e)))?);
+        }
+        let jtj = jac.transpose() * &jac;
+        let g = jac.transpose() * &r;
+        let mut improved = false;
+        for _ in 0..8 {
+            let mut a_m = jtj.clone();
+            for i in 0..p {
+                a_m[(i, i)] *= 1.0 + lambda;
+            }
+            let Some(step) = a_m.lu().solve(&(-&g)) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let xn: Vec<f64> = x.iter().zip(step.iter()).map(|(a, b)| a + b).collect();
+            evaluations += 1;
+            let Ok(pn) = eval(&xn) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let rn = residuals(&pn, &dwells);
+            let cn = rn.norm_squared();
+            if cn < cost {
+                let rel = (cost - cn) / cost.max(1e-300);
+                x = xn;
+                r = rn;
+                cost = cn;
+                lambda = (lambda / 3.0).max(1e-9);
+                improved = rel > 1e-4;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    let pred = eval(&x).map_err(|e| runtime(anyhow!(e)))?;
+    evaluations += 1;
+    let after = residual_rms(&pred, &dwells);
+    let dof = (r.len() as f64 - p as f64).max(1.0);
+    let chi2 = cost / dof;
+    let jtj = jac.transpose() * &jac;
+    let cov = jtj
+        .try_inverse()
+        .map(|c| c * chi2.max(1.0))
+        .unwrap_or_else(|| DMatrix::from_element(p, p, f64::INFINITY));
+    let initial: Vec<f64> = keys
+        .iter()
+        .map(|k| value_of(&base, k, &sessions[0].support))
+        .collect();
+    let mut correlations = vec![vec![0.0; p]; p];
+    for i in 0..p {
+        for j in 0..p {
+            correlations[i][j] = cov[(i, j)] / (cov[(i, i)] * cov[(j, j)]).sqrt();
+        }
+    }
+    let parameters: Vec<ParamOut> = (0..p)
+        .map(|i| {
+            let fitted = initial[i] * (1.0 + x[i]);
+            let sigma = initial[i] * cov[(i, i)].sqrt();
+            let correlated = (0..p).any(|j| j != i && correlations[i][j].abs() > 0.95);
+            ParamOut {
+                key: keys[i].clone(),
+                initial: initial[i],
+                fitted,
+                sigma,
+                determined: sigma.is_finite() && sigma < 0.2 * fitted.abs() && !correlated,
+            }
+        })
+        .collect();
+    let fitted_cfg =
+        rig_at(&base, &keys, &x, &sessions[0].support).map_err(|e| runtime(anyhow!(e)))?;
+    let text = fitted_rig(&rig_text, &base, &fitted_cfg, &keys, &parameters, &sessions)?;
+    RigConfig::from_toml_str(&text, &a.out.display().to_string())
+        .context("the fitted rig file does not validate (a gustrig bug)")
+        .map_err(runtime)?;
+    std::fs::write(&a.out, &text)
+        .with_context(|| format!("writing {}", a.out.display()))
+        .map_err(runtime)?;
+    let out = ModelOut {
+        parameters,
+        residual_rms_before: before,
+        residual_rms_after: after,
+        correlations,
+        dwells: dwells.len(),
+        model_evaluations: evaluations,
+        iterations,
+        reduced_chi_square: chi2,
+        wall_s: wall.elapsed().as_secs_f64(),
+        sessions: sessions.iter().map(|s| s.name.clone()).collect(),
+        out: a.out.display().to_string(),
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out).map_err(runtime)?);
+    } else {
+        for q in &out.parameters {
+            println!(
+                "{:<28} {:>12.6} -> {:>12.6} (sigma {:.6}){}",
+                q.key,
+                q.initial,
+                q.fitted,
+                q.sigma,
+                if q.determined {
+                    ""
+                } else {
+                    "  NOT DETERMINED by these dwells"
+                }
+            );
+        }
+        println!("first-harmonic residual RMS per channel (before -> after):");
+        for (k, v) in &out.residual_rms_before {
+            println!(
+                "  {k:<28} {:.4e} -> {:.4e}",
+                v.as_f64().unwrap_or(f64::NAN),
+                out.residual_rms_after[k].as_f64().unwrap_or(f64::NAN)
+            );
+        }
+        println!(
+            "{} dwells, {} iterations, {} model evaluations, reduced chi-square {:.2}, {:.1} s; wrote {}",
+            out.dwells,
+            out.iterations,
+            out.model_evaluations,
+            out.reduced_chi_square,
+            out.wall_s,
+            out.out
+        );
+    }
+    Ok(())
+}
+
+fn value_of(cfg: &RigConfig, key: &str, support: &SupportSelect) -> f64 {
+    match key {
+        "wing.gj_n_m2" => cfg.wing.gj_n_m2,
+        "wing.ei_flap_n_m2" => cfg.wing.ei_flap_n_m2,
+        "wing.damping_ratio_flap" => cfg.wing.damping_ratio_flap,
+        "wing.damping_ratio_lag" => cfg.wing.damping_ratio_lag,
+        "wing.damping_ratio_torsion" => cfg.wing.damping_ratio_torsion,
+        "root.kr_n_per_m" => {
+            let name = match support {
+                SupportSelect::Named(n) => Some(n.clone()),
+                _ => Some(cfg.root.default_support.clone()),
+            };
+            cfg.root
+                .support
+                .iter()
+                .find(|s| Some(&s.name) == name.as_ref())
+                .map_or(f64::NAN, |s| s.kr_n_per_m)
+        }
+        // A scale on the file's calibration: 1 as written.
+        _ => 1.0,
+    }
+}
+
+/// The rig file with each fitted key's line replaced (and the calibration tables scaled for
+/// the gust scale), with a provenance comment above each.
+fn fitted_rig(
+    text: &str,
+    base: &RigConfig,
+    fitted: &RigConfig,
+    keys: &[String],
+    params: &[ParamOut],
+    sessions: &[SessionData],
+) -> Result<String, Failure> {
+    let date = super::today();
+    let from = sessions
+        .iter()
+        .map(|s| s.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let mut out = text.to_string();
+    for (k, q) in keys.iter().zip(params) {
+        let note = format!(
+            "# fitted by `gustrig calibrate model` on {date} from {from}: {} -> {:.6} (sigma {:.6}){}",
+            q.initial,
+            q.fitted,
+            q.sigma,
+            if q.determined {
+                ""
+            } else {
+                "; NOT determined by the dwells"
+            }
+        );
+        match k.as_str() {
+            "gust.amplitude_scale" => {
+                let tables: Vec<super::rig_text::Table> = fitted
+                    .gust_generator
+                    .calibration
+                    .iter()
+                    .map(|c| super::rig_text::Table {
+                        airspeed_mps: c.airspeed_mps,
+                        frequency_hz: c.frequency_hz.clone(),
+                        a1_deg: c.a1_deg.iter().map(|v| (v * 1e5).round() / 1e5).collect(),
+                        a2_deg: c.a2_deg.iter().map(|v| (v * 1e5).round() / 1e5).collect(),
+                    })
+                    .collect();
+                out = super::rig_text::rewrite_gust_calibration(
+                    &out,
+                    &[format!(
+                        "Gust calibration scaled by {:.6} (sigma {:.6}), fitted by `gustrig calibrate model` on {date} from {from}.",
+                        q.fitted, q.sigma
+                    )],
+                    &tables,
+                    None,
+                )
+                .map_err(|e| bad_input(anyhow!(e)))?;
+            }
+            "root.kr_n_per_m" => {
+                let old = value_of(base, k, &sessions[0].support);
+                out = replace_value(&out, "kr_n_per_m", old, q.fitted, &note)?;
+            }
+            key => {
+                let name = key.trim_start_matches("wing.");
+                out = replace_value(&out, name, q.initial, q.fitted, &note)?;
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The first `name = value` line whose value equals `old`, set to `new` under `note`.
+fn replace_value(
+    text: &str,
+    name: &str,
+    old: f64,
+    new: f64,
+    note: &str,
+) -> Result<String, Failure> {
+    let mut done = false;
+    let mut out = String::with_capacity(text.len() + note.len() + 16);
+    for l in text.lines() {
+        if !done
+            && let Some((k, v)) = l.split_once('=')
+            && k.trim() == name
+            && v.split('#')
+                .next()
+                .and_then(|v| v.trim().replace('_', "").parse::<f64>().ok())
+                .is_some_and(|v| (v - old).abs() <= 1e-12 * old.abs().max(1.0))
+        {
+            out.push_str(note);
+            out.push('\n');
+            out.push_str(&format!("{name} = {new:?}\n"));
+            done = true;
+            continue;
+        }
+        out.push_str(l);
+        out.push('\n');
+    }
+    if !done {
+        return Err(bad_input(anyhow!(
+            "the rig file has no line `{name} = {old}` to update"
+        )));
+    }
+    Ok(out)
+}
