@@ -363,16 +363,16 @@ impl TestPlan {
                             ));
                         }
                         segments.push(Segment {
-                            point_index: i,
                             label: format!("harmonic {f} Hz at {airspeed_mps} m/s"),
-                            airspeed_mps: Some(*airspeed_mps),
-                            support: support.clone(),
-                            theta0_deg: *theta0_deg,
-                            excitation: Excitation::Harmonic { frequency_hz: *f },
-                            settle_ticks: ticks(*settle_s),
-                            record_ticks: ticks(*record_s).max(1),
-                            prompt: None,
-                            clearance: None,
+                            ..dwell(
+                                i,
+                                *airspeed_mps,
+                                *f,
+                                support,
+                                *theta0_deg,
+                                *settle_s,
+                                *record_s,
+                            )
                         });
                     }
                 }
@@ -462,16 +462,8 @@ impl TestPlan {
                     for u in airspeeds_mps {
                         for f in frequencies_hz {
                             segments.push(Segment {
-                                point_index: i,
                                 label: format!("harmonic {f} Hz at {u} m/s (gust calibration)"),
-                                airspeed_mps: Some(*u),
-                                support: support.clone(),
-                                theta0_deg: *theta0_deg,
-                                excitation: Excitation::Harmonic { frequency_hz: *f },
-                                settle_ticks: ticks(*settle_s),
-                                record_ticks: ticks(*record_s).max(1),
-                                prompt: None,
-                                clearance: None,
+                                ..dwell(i, *u, *f, support, *theta0_deg, *settle_s, *record_s)
                             });
                         }
                     }
@@ -591,6 +583,30 @@ impl TestPlan {
                 (steps * (s.settle_ticks + s.record_ticks)) as f64 / TICK_HZ
             })
             .sum()
+    }
+}
+
+/// A harmonic dwell of point `i` (its label is the caller's).
+fn dwell(
+    i: usize,
+    airspeed_mps: f64,
+    frequency_hz: f64,
+    support: &Option<String>,
+    theta0_deg: f64,
+    settle_s: f64,
+    record_s: f64,
+) -> Segment {
+    Segment {
+        point_index: i,
+        label: String::new(),
+        airspeed_mps: Some(airspeed_mps),
+        support: support.clone(),
+        theta0_deg,
+        excitation: Excitation::Harmonic { frequency_hz },
+        settle_ticks: ticks(settle_s),
+        record_ticks: ticks(record_s).max(1),
+        prompt: None,
+        clearance: None,
     }
 }
 
