@@ -236,3 +236,48 @@ fn an_unreachable_airspeed_trips_the_airspeed_timeout() {
     assert_eq!(out.status.code(), Some(3), "{err}");
     assert!(err.contains("did not reach the point's airspeed"), "{err}");
 }
+
+/// After an interlock, `run --report` still writes the report of what was recorded, marked
+/// partial at the top with the trip's tick and reason, and the run's exit stays the
+/// interlock's (3).
+#[test]
+fn a_tripped_run_gets_a_partial_report_saying_so() {
+    let dir = std::env::temp_dir().join(format!("gustrig-il-{}-partial", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let faults = dir.join("faults.toml");
+    // The tip accelerometer saturates 20 s in: two points are done, the third is cut short.
+    std::fs::write(
+        &faults,
+        "[[fault]]\nat_s = 20.0\nkind = \"sensor-saturate\"\nchannel = \"tip_flap_accel\"\n",
+    )
+    .expect("faults");
+    let report = dir.join("report");
+    let out = Command::new(env!("CARGO_BIN_EXE_gustrig"))
+        .args([
+            "run",
+            "--plan",
+            "rig-config/plans/quickstart.toml",
+            "--faults",
+            faults.to_str().expect("utf8"),
+            "--out",
+            dir.join("s.mcap").to_str().expect("utf8"),
+            "--force",
+            "--report",
+            report.to_str().expect("utf8"),
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("run gustrig");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    let index = std::fs::read_to_string(report.join("index.html")).expect("a report was written");
+    assert!(
+        index.contains("PARTIAL REPORT: the run tripped at tick"),
+        "{index}"
+    );
+    assert!(
+        index.contains("tip acceleration"),
+        "the trip's reason: {index}"
+    );
+    assert!(report.join("point_rms.svg").is_file());
+}

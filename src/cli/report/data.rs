@@ -77,6 +77,9 @@ pub struct Session {
     pub clearance: Vec<gustrig_clearance::StepReport>,
     /// From the attached rig file (1.225 when it cannot be read): the margin fit needs it.
     pub air_density_kg_per_m3: f64,
+    /// The run's trips (tick, sentence, the tick of the re-arm that followed), in order: a
+    /// trip not re-armed ended the run, and the report says at the top that it is partial.
+    pub trips: Vec<(u64, String, Option<u64>)>,
 }
 
 #[derive(Deserialize)]
@@ -105,11 +108,14 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
     let mut predictions: HashMap<u64, [f64; N]> = HashMap::new();
     let mut bad = 0u64;
     let mut clearance = Vec::new();
-    let (tick_t, pred_t, res_t, clear_t) = (
+    let mut trips: Vec<(u64, String)> = Vec::new();
+    let mut rearms: Vec<u64> = Vec::new();
+    let (tick_t, pred_t, res_t, clear_t, event_t) = (
         Topic::Tick.name(),
         Topic::Prediction.name(),
         Topic::PointResult.name(),
         Topic::ClearanceStep.name(),
+        Topic::Event.name(),
     );
     let metadata = visit_session_items(
         path,
@@ -118,6 +124,7 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
             Topic::Prediction,
             Topic::PointResult,
             Topic::ClearanceStep,
+            Topic::Event,
         ],
         &mut |item| {
             let m = match item {
@@ -160,6 +167,15 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
                     Ok(r) => results.push(r),
                     Err(_) => bad += 1,
                 }
+            } else if m.topic == event_t {
+                if let Ok(v) = serde_json::from_slice::<serde_json::Value>(m.data) {
+                    let tick = v["tick"].as_u64().unwrap_or(0);
+                    if v["event"] == "tripped" {
+                        trips.push((tick, v["text"].as_str().unwrap_or("trip").to_string()));
+                    } else if v["operator"] == "Rearm" {
+                        rearms.push(tick);
+                    }
+                }
             } else if m.topic == clear_t {
                 match serde_json::from_slice::<gustrig_clearance::StepReport>(m.data) {
                     Ok(r) => clearance.push(r),
@@ -171,7 +187,16 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
     )
     .with_context(|| format!("reading {}", path.display()))?;
 
-    if results.is_empty() {
+    // A trip the operator re-armed from did not end the run: noted, not partial.
+    let trips: Vec<(u64, String, Option<u64>)> = trips
+        .into_iter()
+        .map(|(t, text)| {
+            let rearmed = rearms.iter().copied().find(|r| *r > t);
+            (t, text, rearmed)
+        })
+        .collect();
+    // A run that tripped before its first point ended still gets a (partial) report.
+    if results.is_empty() && trips.is_empty() {
         return Err(anyhow!(
             "{}: no {} messages: nothing to report",
             path.display(),
@@ -221,6 +246,7 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
         bad_messages: bad,
         clearance,
         air_density_kg_per_m3,
+        trips,
     })
 }
 

@@ -36,7 +36,10 @@ fn unit(name: &str) -> &'static str {
 }
 
 pub fn build(s: &Session) -> Vec<Built> {
-    let mut out = vec![point_rms(s)];
+    let mut out = Vec::new();
+    if !s.points.is_empty() {
+        out.push(point_rms(s));
+    }
     if s.points.iter().any(|p| p.kind == Kind::Harmonic) {
         out.push(frequency_response(s));
     }

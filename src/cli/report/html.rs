@@ -34,6 +34,22 @@ pub fn index(session_path: &Path, s: &Session, figs: &[&Built]) -> String {
          <h1>Session report: {n}</h1>\n",
         n = esc(&name)
     ));
+    for (tick, text, rearmed) in &s.trips {
+        let at = *tick as f64 / s.sample_rate_hz;
+        h.push_str(&match rearmed {
+            None => format!(
+                "<p class=\"partial\" style=\"border:2px solid #c00;padding:6px\"><b>PARTIAL \
+                 REPORT: the run tripped at tick {tick} ({at:.2} s): {}.</b> What follows is \
+                 what was recorded; a point the trip interrupted has no result.</p>\n",
+                esc(text)
+            ),
+            Some(r) => format!(
+                "<p class=\"trip\"><b>Trip at tick {tick} ({at:.2} s): {}</b>; re-armed by the \
+                 operator at tick {r}, and the plan went on.</p>\n",
+                esc(text)
+            ),
+        });
+    }
     if !s.metadata.is_empty() {
         h.push_str("<h2>Session</h2>\n<table>\n");
         for (k, v) in &s.metadata {
