@@ -13,6 +13,30 @@ use gustrig_rig::control::{
     SupervisorState, TestPlan, TickInputs, TickRecord, Trip,
 };
 
+/// Counts allocations made on the measuring thread while it is inside the step.
+struct Counting;
+static ALLOCS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+thread_local! {
+    static COUNT_HERE: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+// SAFETY: forwards to the system allocator; only counts.
+#[allow(unsafe_code)]
+unsafe impl std::alloc::GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: std::alloc::Layout) -> *mut u8 {
+        if COUNT_HERE.with(|c| c.get()) {
+            ALLOCS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        }
+        // SAFETY: same contract as the caller's.
+        unsafe { std::alloc::System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: std::alloc::Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { std::alloc::System.dealloc(p, l) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
 const PLAN: &str = r#"
 [plan]
 name = "c"
@@ -154,6 +178,8 @@ struct Run {
     tick: u64,
     events: Vec<(u64, Event)>,
     last: TickRecord,
+    /// Allocations made inside `Controller::step` over the run.
+    step_allocs: usize,
 }
 
 impl Run {
@@ -171,6 +197,7 @@ impl Run {
             tick: 0,
             events: Vec::new(),
             last: TickRecord::default(),
+            step_allocs: 0,
         }
     }
 
@@ -190,14 +217,19 @@ impl Run {
             } else {
                 op(self.tick, &self.last)
             };
-            let out = self.c.step(&TickInputs {
+            let inputs = TickInputs {
                 frames: &self.inbox,
                 bus_events: &[],
                 operator,
                 overrun: false,
                 logger_failed: false,
                 clearance: verdict.take(),
-            });
+            };
+            let before = ALLOCS.load(std::sync::atomic::Ordering::SeqCst);
+            COUNT_HERE.with(|c| c.set(true));
+            let out = self.c.step(&inputs);
+            COUNT_HERE.with(|c| c.set(false));
+            self.step_allocs += ALLOCS.load(std::sync::atomic::Ordering::SeqCst) - before;
             if let Some(e) = out.event {
                 self.events.push((self.tick, e));
                 if let Event::ClearanceStepRecorded {
@@ -412,4 +444,53 @@ fn the_tunnel_overshooting_a_cleared_step_trips() {
     let mut r = Run::new(limits());
     r.go(40 + 3 * STEP_TICKS, &mut answer, &none, &|u| u + 0.3);
     assert_ne!(r.c.trip(), Some(Trip::AirspeedAboveFlutterMargin));
+}
+
+#[test]
+fn the_clearance_paths_allocate_nothing_in_the_step() {
+    // Step, an offered step the operator takes, a refused verdict's end and the next point,
+    // then a low-damping trip in a second run: every clearance path through the step.
+    let mut r = Run::new(limits());
+    let mut answer = |step: u32, _u: f64| {
+        Some(match step {
+            0 => ClearanceVerdict::Step {
+                step,
+                next_airspeed_mps: 23.0,
+            },
+            1 => ClearanceVerdict::Ask {
+                step,
+                next_airspeed_mps: 25.0,
+            },
+            _ => ClearanceVerdict::Step {
+                step,
+                next_airspeed_mps: 99.0,
+            },
+        })
+    };
+    let resume = |t: u64, rec: &TickRecord| {
+        if rec.state == SupervisorState::Holding && t.is_multiple_of(64) {
+            OperatorCommand::Resume
+        } else {
+            OperatorCommand::None
+        }
+    };
+    r.go(40 + 5 * STEP_TICKS, &mut answer, &resume, &exact);
+    assert_eq!(r.started(), [23.0, 25.0]);
+    assert_eq!(r.c.state(), SupervisorState::Complete);
+    let mut t = Run::new(limits());
+    let mut trip = |step: u32, _u: f64| Some(ClearanceVerdict::Trip { step });
+    t.go(40 + STEP_TICKS + 300, &mut trip, &none, &exact);
+    assert_eq!(t.c.trip(), Some(Trip::ClearanceDampingLow { step: 0 }));
+    assert_eq!(
+        r.step_allocs + t.step_allocs,
+        0,
+        "allocations inside the step"
+    );
+    // The counter counts: an allocation in a counted region shows.
+    let before = ALLOCS.load(std::sync::atomic::Ordering::SeqCst);
+    COUNT_HERE.with(|c| c.set(true));
+    let v: Vec<u64> = std::hint::black_box(Vec::with_capacity(8));
+    COUNT_HERE.with(|c| c.set(false));
+    drop(v);
+    assert!(ALLOCS.load(std::sync::atomic::Ordering::SeqCst) > before);
 }
