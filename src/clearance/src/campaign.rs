@@ -123,6 +123,19 @@ pub struct StepReport {
     pub decision: Decision,
 }
 
+impl StepReport {
+    /// The step as a point of the margin fit (None when it was not identified). The σ is
+    /// floored at 1e-6 of F so that one exact step cannot take all the weight.
+    pub fn margin_point(&self) -> Option<MarginPoint> {
+        let (f, sf) = (self.flutter_margin?, self.flutter_margin_sigma?);
+        Some(MarginPoint {
+            dynamic_pressure_pa: self.dynamic_pressure_pa,
+            margin: f,
+            margin_sigma: sf.max(f.abs() * 1e-6),
+        })
+    }
+}
+
 /// Gust input, flap accelerations and airspeed of one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepSample {
@@ -281,16 +294,7 @@ impl Campaign {
             .filter(|r| r.step != this.step && r.flutter_margin.is_some())
             .chain(std::iter::once(&this))
             .collect();
-        let points: Vec<MarginPoint> = steps
-            .iter()
-            .filter_map(|r| {
-                Some(MarginPoint {
-                    dynamic_pressure_pa: r.dynamic_pressure_pa,
-                    margin: r.flutter_margin?,
-                    margin_sigma: r.flutter_margin_sigma?.max(r.flutter_margin?.abs() * 1e-6),
-                })
-            })
-            .collect();
+        let points: Vec<MarginPoint> = steps.iter().filter_map(|r| r.margin_point()).collect();
         if points.len() < 2 {
             report.no_prediction_reason =
                 Some("one step: a margin trend needs at least two".into());

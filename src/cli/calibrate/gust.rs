@@ -19,6 +19,7 @@ use serde_json::Value;
 
 use super::harmonics::{HarmonicAccumulator, Harmonics, delay_fit};
 use super::rig_text::{Table, rewrite_gust_calibration};
+use super::round_to;
 use crate::exit::{CmdResult, bad_input, runtime};
 
 #[derive(Debug, Args)]
@@ -244,11 +245,6 @@ fn collect(
         e.2.push(ratio * angle, probe, num("airspeed_mps"));
     }
     Ok(())
-}
-
-fn round_to(v: f64, digits: i32) -> f64 {
-    let p = 10f64.powi(digits);
-    (v * p).round() / p
 }
 
 /// The rig file with the calibration tables and the convection delay replaced.

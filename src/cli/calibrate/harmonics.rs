@@ -51,16 +51,15 @@ impl HarmonicAccumulator {
     /// The (sin, cos) coefficients of the first and second harmonic and the σ of one
     /// coefficient (the residual's, through the normal matrix); None as for [`Self::fit`].
     pub fn coefficients(&self) -> Option<([f64; 4], f64)> {
-        let h = self.fit()?;
-        let inv = self.xtx.try_inverse()?;
-        let b = inv * self.xty;
-        let s = h.residual_rms_rad * inv[(1, 1)].max(inv[(2, 2)]).sqrt();
+        let (b, inv, s2) = self.solve()?;
+        let s = (s2 * inv[(1, 1)].max(inv[(2, 2)])).sqrt();
         Some(([b[1], b[2], b[3], b[4]], s))
     }
 
+    /// The least-squares coefficients, the inverse normal matrix and the residual variance;
     /// None when the samples do not determine the harmonics (too few, or the phase did not
     /// turn: a cylinder at rest).
-    pub fn fit(&self) -> Option<Harmonics> {
+    fn solve(&self) -> Option<(Vector5<f64>, Matrix5<f64>, f64)> {
         if self.n < 16 {
             return None;
         }
@@ -78,8 +77,12 @@ impl HarmonicAccumulator {
         let b = inv * self.xty;
         // RSS = y'y - b'X'y for the least-squares b.
         let rss = (self.yty - b.dot(&self.xty)).max(0.0);
-        let dof = (self.n - 5) as f64;
-        let s2 = rss / dof;
+        Some((b, inv, rss / (self.n - 5) as f64))
+    }
+
+    /// The dwell's harmonics with their σ; None as for [`Self::coefficients`].
+    pub fn fit(&self) -> Option<Harmonics> {
+        let (b, inv, s2) = self.solve()?;
         let cov = inv * s2;
         let amp = |i: usize, j: usize| {
             let (s, k) = (b[i], b[j]);

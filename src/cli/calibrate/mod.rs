@@ -27,6 +27,12 @@ pub fn run(c: CalibrateCommand) -> CmdResult {
     }
 }
 
+/// `v` rounded to `digits` decimals, for the values a rig file is written with.
+pub(crate) fn round_to(v: f64, digits: i32) -> f64 {
+    let p = 10f64.powi(digits);
+    (v * p).round() / p
+}
+
 /// Today's UTC date (YYYY-MM-DD), for provenance.
 pub(crate) fn today() -> String {
     let days = std::time::SystemTime::now()

@@ -213,15 +213,12 @@ fn rig_at(
             "wing.damping_ratio_lag" => cfg.wing.damping_ratio_lag *= f,
             "wing.damping_ratio_torsion" => cfg.wing.damping_ratio_torsion *= f,
             "root.kr_n_per_m" => {
-                let name = match support {
-                    SupportSelect::Named(n) => Some(n.clone()),
-                    _ => Some(cfg.root.default_support.clone()),
-                };
+                let name = support_name(&cfg, support);
                 let s = cfg
                     .root
                     .support
                     .iter_mut()
-                    .find(|s| Some(&s.name) == name.as_ref())
+                    .find(|s| s.name == name)
                     .ok_or_else(|| {
                         "root.kr_n_per_m: the sessions' support is not in the rig file".to_string()
                     })?;
@@ -548,6 +545,14 @@ pub fn run(a: ModelArgs) -> CmdResult {
     Ok(())
 }
 
+/// The table support the sessions run (a named one, or the rig file's default).
+fn support_name(cfg: &RigConfig, support: &SupportSelect) -> String {
+    match support {
+        SupportSelect::Named(n) => n.clone(),
+        _ => cfg.root.default_support.clone(),
+    }
+}
+
 fn value_of(cfg: &RigConfig, key: &str, support: &SupportSelect) -> f64 {
     match key {
         "wing.gj_n_m2" => cfg.wing.gj_n_m2,
@@ -556,14 +561,11 @@ fn value_of(cfg: &RigConfig, key: &str, support: &SupportSelect) -> f64 {
         "wing.damping_ratio_lag" => cfg.wing.damping_ratio_lag,
         "wing.damping_ratio_torsion" => cfg.wing.damping_ratio_torsion,
         "root.kr_n_per_m" => {
-            let name = match support {
-                SupportSelect::Named(n) => Some(n.clone()),
-                _ => Some(cfg.root.default_support.clone()),
-            };
+            let name = support_name(cfg, support);
             cfg.root
                 .support
                 .iter()
-                .find(|s| Some(&s.name) == name.as_ref())
+                .find(|s| s.name == name)
                 .map_or(f64::NAN, |s| s.kr_n_per_m)
         }
         // A scale on the file's calibration: 1 as written.
@@ -609,8 +611,8 @@ fn fitted_rig(
                     .map(|c| super::rig_text::Table {
                         airspeed_mps: c.airspeed_mps,
                         frequency_hz: c.frequency_hz.clone(),
-                        a1_deg: c.a1_deg.iter().map(|v| (v * 1e5).round() / 1e5).collect(),
-                        a2_deg: c.a2_deg.iter().map(|v| (v * 1e5).round() / 1e5).collect(),
+                        a1_deg: c.a1_deg.iter().map(|v| super::round_to(*v, 5)).collect(),
+                        a2_deg: c.a2_deg.iter().map(|v| super::round_to(*v, 5)).collect(),
                     })
                     .collect();
                 out = super::rig_text::rewrite_gust_calibration(

@@ -117,17 +117,7 @@ fn damping(steps: &[StepReport]) -> Built {
 }
 
 fn margin(steps: &[StepReport], rho: f64) -> Built {
-    let pts: Vec<MarginPoint> = steps
-        .iter()
-        .filter_map(|s| {
-            let (f, sf) = (s.flutter_margin?, s.flutter_margin_sigma?);
-            Some(MarginPoint {
-                dynamic_pressure_pa: s.dynamic_pressure_pa,
-                margin: f,
-                margin_sigma: sf.max(f.abs() * 1e-6),
-            })
-        })
-        .collect();
+    let pts: Vec<MarginPoint> = steps.iter().filter_map(StepReport::margin_point).collect();
     let q: Vec<f64> = pts.iter().map(|p| p.dynamic_pressure_pa).collect();
     let f: Vec<f64> = pts.iter().map(|p| p.margin).collect();
     let mut panel_series = vec![
