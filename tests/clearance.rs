@@ -118,6 +118,49 @@ fn a_sweep_session_predicts_flutter_below_the_truth_and_the_margin_falls() {
     );
     assert!(c["stop_reason"].as_str().is_some());
     assert_eq!(c["source"], "offline");
+    // The shipped truth carries the bi-beam's second mode between the pair: the band's
+    // identification resolves it at the low steps, so only the structure with that mode
+    // explains the data, and the updated model lands within 5 % of the truth, bound below.
+    let further: Vec<&Value> = steps
+        .iter()
+        .flat_map(|s| s["extra_modes"].as_array().expect("extra_modes"))
+        .collect();
+    assert!(!further.is_empty(), "no further mode resolved: {c}");
+    for m in &further {
+        let f = m["frequency_hz"].as_f64().expect("f");
+        let z = m["damping_ratio"].as_f64().expect("zeta");
+        assert!(
+            (26.8..28.0).contains(&f) && (0.01..0.035).contains(&z),
+            "{m}"
+        );
+    }
+    let update = &c["model_update"];
+    assert_eq!(
+        update["model"], "predictor with the bi-beam's second mode",
+        "{update}"
+    );
+    let updated = update["flutter_speed_mps"].as_f64().expect("updated U_F");
+    let updated_lower = update["flutter_speed_lower_mps"].as_f64().expect("bound");
+    assert!(
+        (updated / u_truth - 1.0).abs() < 0.05 && updated_lower < u_truth,
+        "updated {updated} (lower {updated_lower}) m/s against the truth's {u_truth} m/s"
+    );
+    // The pair alone cannot tell the structures apart: the conservative choice is the one
+    // without the mode, far below the truth.
+    let pair_only = json_of(&gustrig(&[
+        "clearance",
+        out.to_str().expect("utf8"),
+        "--truth",
+        "--pair-only",
+        "--json",
+    ]));
+    let p = pair_only["model_update"]["flutter_speed_mps"]
+        .as_f64()
+        .expect("pair-only update");
+    assert!(
+        p < updated - 2.0,
+        "pair only {p} m/s, with the mode {updated} m/s"
+    );
 }
 
 /// The shipped rig with some keys changed (`[truth]` or `[safety]`, each named once in the file).

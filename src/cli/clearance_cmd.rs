@@ -9,11 +9,11 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use anyhow::{Context, anyhow};
+use anyhow::anyhow;
 use clap::Args;
 use gustrig_clearance::{
     DampingPoint, IdOptions, MarginPoint, ModalModel, ModelUpdate, StepMode, StepReport,
-    TrendOptions, UpdateOptions, UpdateStep, damping_trend, fit_margin, flutter_margin, identify,
+    TrendOptions, UpdateOptions, UpdateStep, damping_trend, fit_margin, identify_record,
     update_or_reason,
 };
 use gustrig_config::{RigConfig, SupportSelect};
@@ -46,6 +46,10 @@ pub struct ClearanceArgs {
     /// Use the truth plant's parameters for the model estimate (virtual-rig sessions).
     #[arg(long)]
     pub truth: bool,
+    /// Identify the flutter pair only: no search for a further mode in the band (a support
+    /// mode), as the analysis was before it could tell one.
+    #[arg(long)]
+    pub pair_only: bool,
     #[arg(long)]
     pub json: bool,
 }
@@ -57,6 +61,9 @@ struct StepOut {
     dynamic_pressure_pa: f64,
     sweeps_used: usize,
     modes: Vec<StepMode>,
+    /// Further modes resolved in the band besides the pair.
+    extra_modes: Vec<StepMode>,
+    extra_mode_rejected: Option<String>,
     flutter_margin: Option<f64>,
     flutter_margin_sigma: Option<f64>,
     /// The live clearance's decision after this step (sessions of a clearance point).
@@ -211,21 +218,19 @@ pub fn run(a: ClearanceArgs) -> CmdResult {
             band_high_hz: a.band_high_hz,
             ..IdOptions::periodic(period)
         };
-        let id = identify(&input, &out_refs, 256.0, &opts)
-            .with_context(|| format!("{name}: {}: identification", seg.label))
-            .map_err(runtime)?;
-        let m = flutter_margin(&id, 0, 1)
-            .with_context(|| format!("{name}: {}: flutter margin", seg.label))
-            .map_err(runtime)?;
+        let id = identify_record(&input, &out_refs, &opts, a.pair_only)
+            .map_err(|e| runtime(anyhow!("{name}: {}: identification: {e}", seg.label)))?;
         let u = usable[..n].iter().map(|x| x.airspeed_mps).sum::<f64>() / n as f64;
         steps.push(StepOut {
             label: seg.label.clone(),
             airspeed_mps: u,
             dynamic_pressure_pa: 0.5 * rho * u * u,
             sweeps_used: sweeps,
-            modes: id.modes.iter().map(StepMode::from).collect(),
-            flutter_margin: Some(m.margin),
-            flutter_margin_sigma: Some(m.margin_sigma),
+            modes: id.modes,
+            extra_modes: id.extra_modes,
+            extra_mode_rejected: id.extra_mode_rejected,
+            flutter_margin: Some(id.flutter_margin),
+            flutter_margin_sigma: Some(id.flutter_margin_sigma),
             decision: None,
         });
     }
@@ -352,6 +357,7 @@ fn updated_model(
         .map(|s| UpdateStep {
             airspeed_mps: s.airspeed_mps,
             modes: &s.modes,
+            extra_modes: &s.extra_modes,
         })
         .collect();
     let models = candidates(
@@ -415,6 +421,8 @@ fn live_clearance(
             dynamic_pressure_pa: r.dynamic_pressure_pa,
             sweeps_used: r.sweeps_used,
             modes: r.modes.clone(),
+            extra_modes: r.extra_modes.clone(),
+            extra_mode_rejected: r.extra_mode_rejected.clone(),
             flutter_margin: r.flutter_margin,
             flutter_margin_sigma: r.flutter_margin_sigma,
             decision: Some(r.decision.clone()),
@@ -489,6 +497,12 @@ fn table(o: &ClearanceOut) -> String {
             st.flutter_margin.unwrap_or(f64::NAN),
             st.flutter_margin_sigma.unwrap_or(f64::NAN)
         ));
+        for m in &st.extra_modes {
+            s.push_str(&format!(
+                "    further mode in the band: {:.2} Hz, zeta {:.4} ({:.4})\n",
+                m.frequency_hz, m.damping_ratio, m.damping_ratio_sigma
+            ));
+        }
         if let Some(d) = &st.decision {
             s.push_str(&format!("    -> {}: {}\n", action_name(d.action), d.reason));
         }

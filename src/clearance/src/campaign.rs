@@ -9,6 +9,7 @@ use crate::fit_q::{MarginPoint, fit_margin};
 use crate::identify::{IdOptions, identify};
 use crate::margin::flutter_margin;
 use crate::model_update::{ModalModel, ModelUpdate, UpdateOptions, UpdateStep, update_or_reason};
+use crate::order::{BandModes, identify_band};
 use crate::step::{StepRule, shrink_step};
 use crate::trend::{DampingPoint, TrendOptions, damping_trend};
 
@@ -113,6 +114,13 @@ pub struct StepReport {
     pub sweeps_used: usize,
     /// The pair, by frequency.
     pub modes: Vec<StepMode>,
+    /// Further modes the band's identification resolved besides the pair (a support mode),
+    /// by frequency: the model update fits them, the margin does not.
+    #[serde(default)]
+    pub extra_modes: Vec<StepMode>,
+    /// Why a fit with one more mode was not kept (None when it was, or not identified).
+    #[serde(default)]
+    pub extra_mode_rejected: Option<String>,
     /// Zimmerman–Weissenburger F of the pair (1/s⁴) and its σ; None when not identified.
     pub flutter_margin: Option<f64>,
     /// σ of F (1/s⁴).
@@ -153,6 +161,53 @@ impl StepReport {
             margin_sigma: sf.max(f.abs() * 1e-6),
         })
     }
+}
+
+/// One step's record identified: the pair with its margin, and any extra mode.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IdentifiedStep {
+    /// The pair, by frequency.
+    pub modes: Vec<StepMode>,
+    /// Further resolved modes, by frequency.
+    pub extra_modes: Vec<StepMode>,
+    /// Why a fit with one more mode was not kept.
+    pub extra_mode_rejected: Option<String>,
+    /// Zimmerman–Weissenburger F of the pair (1/s⁴).
+    pub flutter_margin: f64,
+    /// σ of F (1/s⁴).
+    pub flutter_margin_sigma: f64,
+}
+
+/// Identifies the band of one step's record (`input` the gust angle in rad, `outputs` the
+/// flap accelerometers, at 256 Hz) and the pair's flutter margin: the live campaign and the
+/// offline `gustrig clearance` share it so that both read a session the same way.
+/// `pair_only` skips the search for a further mode.
+pub fn identify_record(
+    input: &[f64],
+    outputs: &[&[f64]],
+    options: &IdOptions,
+    pair_only: bool,
+) -> Result<IdentifiedStep, String> {
+    let band = if pair_only {
+        identify(input, outputs, 256.0, options).map(|identification| BandModes {
+            identification,
+            pair: [0, 1],
+            extra: Vec::new(),
+            extra_rejected: Some("only the pair was asked for".into()),
+        })
+    } else {
+        identify_band(input, outputs, 256.0, options)
+    }
+    .map_err(|e| e.to_string())?;
+    let m = flutter_margin(&band.identification, band.pair[0], band.pair[1])
+        .map_err(|e| e.to_string())?;
+    Ok(IdentifiedStep {
+        modes: band.pair_modes().into_iter().map(StepMode::from).collect(),
+        extra_modes: band.extra_modes().map(StepMode::from).collect(),
+        extra_mode_rejected: band.extra_rejected.clone(),
+        flutter_margin: m.margin,
+        flutter_margin_sigma: m.margin_sigma,
+    })
 }
 
 /// Gust input, flap accelerations and airspeed of one tick.
@@ -237,6 +292,8 @@ impl Campaign {
             dynamic_pressure_pa: q,
             sweeps_used: sweeps,
             modes: Vec::new(),
+            extra_modes: Vec::new(),
+            extra_mode_rejected: None,
             flutter_margin: None,
             flutter_margin_sigma: None,
             identification_error: None,
@@ -257,10 +314,12 @@ impl Campaign {
             },
         };
         match self.identify_step(sweeps * period) {
-            Ok((modes, f, f_sigma)) => {
-                report.modes = modes;
-                report.flutter_margin = Some(f);
-                report.flutter_margin_sigma = Some(f_sigma);
+            Ok(id) => {
+                report.modes = id.modes;
+                report.extra_modes = id.extra_modes;
+                report.extra_mode_rejected = id.extra_mode_rejected;
+                report.flutter_margin = Some(id.flutter_margin);
+                report.flutter_margin_sigma = Some(id.flutter_margin_sigma);
             }
             Err(e) => {
                 report.decision.reason = format!(
@@ -279,7 +338,7 @@ impl Campaign {
         report
     }
 
-    fn identify_step(&self, n: usize) -> Result<(Vec<StepMode>, f64, f64), String> {
+    fn identify_step(&self, n: usize) -> Result<IdentifiedStep, String> {
         let o = &self.opts;
         if n < 2 * o.period_samples.max(1) {
             return Err(format!(
@@ -299,10 +358,7 @@ impl Campaign {
             band_high_hz: o.band_high_hz,
             ..IdOptions::periodic(o.period_samples)
         };
-        let id = identify(&input, &refs, 256.0, &id_opts).map_err(|e| e.to_string())?;
-        let m = flutter_margin(&id, 0, 1).map_err(|e| e.to_string())?;
-        let modes = id.modes.iter().map(StepMode::from).collect();
-        Ok((modes, m.margin, m.margin_sigma))
+        identify_record(&input, &refs, &id_opts, false)
     }
 
     /// The margin fit and the damping trend over the identified steps so far, this one last.
@@ -379,6 +435,7 @@ impl Campaign {
             .map(|r| UpdateStep {
                 airspeed_mps: r.airspeed_mps,
                 modes: &r.modes,
+                extra_modes: &r.extra_modes,
             })
             .collect();
         // The last update's fits start this one.
@@ -407,6 +464,7 @@ impl Campaign {
         if let Some((i, m)) = r
             .modes
             .iter()
+            .chain(&r.extra_modes)
             .enumerate()
             .find(|(_, m)| m.damping_ratio < o.min_damping_ratio)
         {
@@ -544,6 +602,8 @@ mod tests {
                 damping_ratio: zeta,
                 damping_ratio_sigma: 1e-4,
             }],
+            extra_modes: Vec::new(),
+            extra_mode_rejected: None,
             flutter_margin: Some(1.0),
             flutter_margin_sigma: Some(0.1),
             identification_error: None,
@@ -580,6 +640,13 @@ mod tests {
         );
         // Low damping trips whatever the bound.
         assert_eq!(c.decide(&report(20.0, None, 0.001)).action, Action::Trip);
+        // So does a further mode's.
+        let mut r = report(20.0, Some(40.0), 0.02);
+        r.extra_modes = vec![StepMode {
+            damping_ratio: 0.004,
+            ..r.modes[0].clone()
+        }];
+        assert_eq!(c.decide(&r).action, Action::Trip);
         // The ceiling ends the clearance.
         let d = c.decide(&report(39.9, None, 0.02));
         assert_eq!(d.stop, Some(StopKind::MaxAirspeed));

@@ -113,6 +113,12 @@ pub struct FitQuality {
     pub seed_order: usize,
     /// Levenberg–Marquardt iterations of the best refinement.
     pub iterations: usize,
+    /// Real equations minus unknowns of the refinement (the divisor of `reduced_chi_square`).
+    #[serde(default)]
+    pub degrees_of_freedom: usize,
+    /// Spacing of the fitted frequency lines (Hz).
+    #[serde(default)]
+    pub line_spacing_hz: f64,
 }
 
 /// Result of [`identify()`].
@@ -426,7 +432,13 @@ pub fn identify(
             ),
         });
     };
-    Ok(assemble(&sol, &frf, &use_lines, seed_order))
+    Ok(assemble(
+        &sol,
+        &frf,
+        &use_lines,
+        seed_order,
+        line_spacing_hz,
+    ))
 }
 
 fn distinct(theta: &[f64], line_spacing_hz: f64) -> bool {
@@ -448,6 +460,7 @@ fn assemble(
     frf: &FrfEstimate,
     use_lines: &[usize],
     seed_order: usize,
+    line_spacing_hz: f64,
 ) -> Identification {
     let n = sol.theta.len() / 2;
     let mut order: Vec<usize> = (0..n).collect();
@@ -514,6 +527,8 @@ fn assemble(
             n_lines: use_lines.len(),
             seed_order,
             iterations: sol.iterations,
+            degrees_of_freedom: sol.dof,
+            line_spacing_hz,
         },
     }
 }

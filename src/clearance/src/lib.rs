@@ -83,13 +83,15 @@ mod lscf;
 pub mod margin;
 mod modal_fit;
 pub mod model_update;
+pub mod order;
 pub mod prng;
 pub mod step;
 pub mod synthetic;
 pub mod trend;
 
 pub use campaign::{
-    Action, Campaign, CampaignOptions, Decision, StepMode, StepReport, StepSample, StopKind,
+    Action, Campaign, CampaignOptions, Decision, IdentifiedStep, StepMode, StepReport, StepSample,
+    StopKind, identify_record,
 };
 pub use error::{FitError, IdError, MarginError, TrendError};
 pub use fit_q::{
@@ -109,6 +111,7 @@ pub use model_update::{
     Candidate, DampingCurve, FittedScale, ModalModel, ModelUpdate, ONSET_DAMPING_RATIO,
     UpdateError, UpdateOptions, UpdateStep, update_model, update_or_reason,
 };
+pub use order::{BandModes, EXTRA_MODE_MIN_F, EXTRA_MODE_MIN_LINES, identify_band};
 pub use step::{StepDecision, StepProposal, StepRule, next_step_allowed, shrink_step};
 pub use trend::{
     DAMPING_EXTRAPOLATION_CAVEAT, DampingPoint, DampingTrend, TrendFit, TrendOptions, damping_trend,

@@ -76,8 +76,17 @@ impl DampingCurve {
 pub struct UpdateStep<'a> {
     /// Mean airspeed of the step (m/s).
     pub airspeed_mps: f64,
-    /// Its identified modes.
+    /// Its identified pair.
     pub modes: &'a [StepMode],
+    /// Further identified modes (a support mode): fitted like the pair; a structure without
+    /// such a mode cannot explain them.
+    pub extra_modes: &'a [StepMode],
+}
+
+impl UpdateStep<'_> {
+    fn all_modes(&self) -> impl Iterator<Item = &StepMode> {
+        self.modes.iter().chain(self.extra_modes)
+    }
 }
 
 /// Model-error floors on the residuals: the identification's σ alone would let one
@@ -225,7 +234,7 @@ struct Residuals<'a> {
 
 impl Residuals<'_> {
     fn observations(&self) -> usize {
-        self.steps.iter().map(|s| 2 * s.modes.len()).sum()
+        self.steps.iter().map(|s| 2 * s.all_modes().count()).sum()
     }
 
     /// Normalised residuals: each measured mode against the model mode nearest in frequency
@@ -240,7 +249,7 @@ impl Residuals<'_> {
                 .modes(theta, s.airspeed_mps)
                 .map_err(UpdateError::Model)?;
             let mut used = vec![false; model.len()];
-            for m in s.modes {
+            for m in s.all_modes() {
                 let sf = m
                     .frequency_sigma_hz
                     .hypot(o.frequency_floor * m.frequency_hz);
@@ -640,6 +649,7 @@ mod tests {
             .map(|(&u, m)| UpdateStep {
                 airspeed_mps: u,
                 modes: m,
+                extra_modes: &[],
             })
             .collect()
     }
@@ -729,6 +739,7 @@ mod tests {
         let steps = [UpdateStep {
             airspeed_mps: 50.0,
             modes: &one,
+            extra_modes: &[],
         }];
         assert!(matches!(
             update_model(&[&a], &steps, &UpdateOptions::default(), &[]),

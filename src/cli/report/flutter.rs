@@ -50,6 +50,17 @@ fn damping(steps: &[StepReport]) -> Built {
                 m.damping_ratio_sigma
             ));
         }
+        for m in &s.extra_modes {
+            csv.push_str(&format!(
+                "{},{},further,{},{},{},{}\n",
+                s.step,
+                s.airspeed_mps,
+                m.frequency_hz,
+                m.frequency_sigma_hz,
+                m.damping_ratio,
+                m.damping_ratio_sigma
+            ));
+        }
     }
     for i in 0..n_modes {
         let with: Vec<&StepReport> = steps.iter().filter(|s| s.modes.len() > i).collect();
@@ -87,10 +98,33 @@ fn damping(steps: &[StepReport]) -> Built {
             c,
         ));
     }
+    // Further modes (a support mode) as bare markers: they are not tracked from step to step.
+    let further: Vec<(f64, &gustrig_clearance::StepMode)> = steps
+        .iter()
+        .flat_map(|s| s.extra_modes.iter().map(move |m| (s.airspeed_mps, m)))
+        .collect();
+    if !further.is_empty() {
+        let u: Vec<f64> = further.iter().map(|(u, _)| *u).collect();
+        zeta.push(series(
+            "further mode",
+            u.clone(),
+            further.iter().map(|(_, m)| m.damping_ratio).collect(),
+            Style::Markers,
+            2,
+        ));
+        freq.push(series(
+            "further mode",
+            u,
+            further.iter().map(|(_, m)| m.frequency_hz).collect(),
+            Style::Markers,
+            2,
+        ));
+    }
     Built {
         figure: Figure {
             stem: "flutter-damping".into(),
-            title: "Flutter clearance: the identified pair against airspeed".into(),
+            title: "Flutter clearance: the identified pair (and any further mode) against airspeed"
+                .into(),
             panels: vec![
                 Panel {
                     title: "damping ratio (±2σ bands)".into(),
@@ -340,6 +374,17 @@ mod tests {
                     damping_ratio_sigma: 0.0003,
                 },
             ],
+            extra_modes: if k == 0 {
+                vec![StepMode {
+                    frequency_hz: 27.4,
+                    frequency_sigma_hz: 0.05,
+                    damping_ratio: 0.02,
+                    damping_ratio_sigma: 0.003,
+                }]
+            } else {
+                Vec::new()
+            },
+            extra_mode_rejected: None,
             flutter_margin: Some(f),
             flutter_margin_sigma: Some(f * 0.02),
             identification_error: None,
@@ -372,9 +417,11 @@ mod tests {
         let figs = figures(&steps, 1.2);
         assert_eq!(figs.len(), 3);
         let damping = &figs[0].figure;
-        // Two modes: the ratio and its two bands each; a frequency line each.
-        assert_eq!(damping.panels[0].series.len(), 6);
-        assert_eq!(damping.panels[1].series.len(), 2);
+        // Two modes: the ratio and its two bands each; a frequency line each; the further
+        // mode of the first step as markers in both.
+        assert_eq!(damping.panels[0].series.len(), 7);
+        assert_eq!(damping.panels[1].series.len(), 3);
+        assert!(figs[0].csv.contains(",further,27.4,"), "{}", figs[0].csv);
         let margin = &figs[1];
         let fit = margin.figure.panels[0]
             .series

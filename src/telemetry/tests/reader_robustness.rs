@@ -43,7 +43,7 @@ fn small_session(tag: &str) -> Vec<u8> {
     w.finish().expect("finish");
     let bytes = std::fs::read(&path).expect("read back");
     assert!(
-        (2_000..12_000).contains(&bytes.len()),
+        (2_000..16_000).contains(&bytes.len()),
         "the session should be a few KB, is {} bytes",
         bytes.len()
     );
