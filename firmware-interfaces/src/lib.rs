@@ -16,6 +16,7 @@ extern crate std;
 pub mod busload;
 pub mod error;
 pub mod frame;
+pub mod hex;
 pub mod ids;
 pub mod messages;
 pub mod raw;

@@ -119,12 +119,7 @@ fn decode(file: PathBuf, json: bool) -> CmdResult {
                 return Err(bad_input(anyhow!("{name}: {e}")));
             }
         };
-        let hex: String = rec
-            .frame
-            .data()
-            .iter()
-            .map(|b| format!("{b:02X}"))
-            .collect();
+        let hex = gustrig_frames::hex::Hex(rec.frame.data()).to_string();
         let t = rec.timestamp_ns as f64 * 1e-9;
         let dir = match rec.direction {
             Some(Direction::Received) => Some("rx"),

@@ -39,9 +39,7 @@ fn push_frame(s: &mut String, time_ns: u64, f: &RawFrame) {
         f.id(),
         f.len()
     );
-    for b in f.data() {
-        let _ = write!(s, "{b:02X}");
-    }
+    let _ = write!(s, "{}", gustrig_frames::hex::Hex(f.data()));
     s.push_str("\"}");
 }
 
@@ -85,20 +83,14 @@ pub fn decode_can(payload: &[u8]) -> Result<Vec<(u64, RawFrame)>, RecordError> {
 fn parse_frame(f: &FrameRecord<'_>) -> Result<RawFrame, String> {
     let id = u16::try_from(f.id).map_err(|_| format!("id {} is not an 11-bit CAN id", f.id))?;
     let hex: &str = &f.data;
-    if !hex.len().is_multiple_of(2) || hex.len() > 16 {
-        return Err(format!(
-            "data \"{hex}\": expected 0 to 8 bytes as hex digit pairs"
-        ));
-    }
-    let bytes = (0..hex.len())
-        .step_by(2)
-        .map(|i| {
-            hex.get(i..i + 2)
-                .and_then(|p| u8::from_str_radix(p, 16).ok())
-                .ok_or_else(|| format!("data \"{hex}\": not hex at character {i}"))
-        })
-        .collect::<Result<Vec<u8>, String>>()?;
-    RawFrame::new(id, &bytes).map_err(|e| format!("id {id}: {e}"))
+    let mut bytes = [0u8; 8];
+    let n = gustrig_frames::hex::decode(hex.as_bytes(), &mut bytes).map_err(|e| match e {
+        gustrig_frames::hex::HexError::NotHex { index } => {
+            format!("data \"{hex}\": not hex at character {index}")
+        }
+        _ => format!("data \"{hex}\": expected 0 to 8 bytes as hex digit pairs"),
+    })?;
+    RawFrame::new(id, &bytes[..n]).map_err(|e| format!("id {id}: {e}"))
 }
 
 #[cfg(test)]
@@ -144,7 +136,7 @@ mod tests {
             decode_can(bad),
             Err(RecordError::Frame {
                 index: 1,
-                what: "data \"0G\": not hex at character 0".into()
+                what: "data \"0G\": not hex at character 1".into()
             })
         );
         let e = decode_can(br#"{"frames":[{"time_ns":1,"id":4096,"data":""}]}"#);

@@ -177,14 +177,7 @@ fn is_blank(b: u8) -> bool {
     b == b' ' || b == b'\t'
 }
 
-fn hex_value(b: u8) -> Option<u8> {
-    match b {
-        b'0'..=b'9' => Some(b - b'0'),
-        b'a'..=b'f' => Some(b - b'a' + 10),
-        b'A'..=b'F' => Some(b - b'A' + 10),
-        _ => None,
-    }
-}
+use gustrig_frames::hex::{Hex, digit_value as hex_value};
 
 fn is_iface_byte(b: u8) -> bool {
     b.is_ascii_graphic()
@@ -313,15 +306,12 @@ fn parse_frame(c: &mut Cursor<'_>) -> Result<RawFrame, CandumpError> {
         return Err(c.error_at(data_start + 16, CandumpErrorKind::TooManyDataBytes));
     }
     let mut data = [0u8; 8];
-    for (i, pair) in hex.chunks_exact(2).enumerate() {
-        let hi = hex_value(pair[0]).unwrap_or(0);
-        let lo = hex_value(pair[1]).unwrap_or(0);
-        data[i] = (hi << 4) | lo;
-    }
+    // Digits only, an even number, at most 16: checked above.
+    let len = gustrig_frames::hex::decode(hex, &mut data)
+        .map_err(|_| c.error_at(data_start, CandumpErrorKind::TooManyDataBytes))?;
     if c.peek() == Some(b'_') {
         return Err(c.error_at(c.pos, CandumpErrorKind::Dlc8Suffix));
     }
-    let len = hex.len() / 2;
     // id <= 0x7FF and len <= 8 were checked above.
     RawFrame::new(id as u16, &data[..len])
         .map_err(|_| c.error_at(id_start, CandumpErrorKind::IdOutOfRange { id }))
@@ -347,10 +337,11 @@ pub fn format_record(record: &LogRecord) -> io::Result<String> {
         format!("({sec}.{ns:09}) ")
     };
     line.push_str(&record.iface);
-    line.push_str(&format!(" {:03X}#", record.frame.id()));
-    for b in record.frame.data() {
-        line.push_str(&format!("{b:02X}"));
-    }
+    line.push_str(&format!(
+        " {:03X}#{}",
+        record.frame.id(),
+        Hex(record.frame.data())
+    ));
     match record.direction {
         Some(Direction::Received) => line.push_str(" R"),
         Some(Direction::Transmitted) => line.push_str(" T"),
