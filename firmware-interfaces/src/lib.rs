@@ -1,3 +1,4 @@
+#![forbid(unsafe_code)]
 #![no_std]
 //! gustrig-frames: the rig's CAN protocol.
 //!

@@ -1,3 +1,4 @@
+#![forbid(unsafe_code)]
 //! Flutter clearance for the gust rig: input-aware modal identification of the coupled
 //! flap-bending / torsion pair, the Zimmerman–Weissenburger flutter margin with its
 //! uncertainty, its extrapolation against dynamic pressure, a damping-trend second

@@ -1,3 +1,4 @@
+#![forbid(unsafe_code)]
 //! gustrig-config: the typed rig description (`rig-config/*.toml`), validated on load and
 //! mapped onto the model crate's parameters.
 //!

@@ -1,3 +1,4 @@
+#![forbid(unsafe_code)]
 //! The aeroelastic model of the flexibly suspended HALE wing (Tang & Dowell): Hodges–Dowell
 //! beam in modal form with a flexible root support and tip slender body, ONERA strips, gust
 //! inputs, fixed-step RK4, statics, linearisation and flutter; plus signal analysis.

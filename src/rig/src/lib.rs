@@ -1,3 +1,4 @@
+#![forbid(unsafe_code)]
 //! gustrig-rig: the rig's I/O side.
 //!
 //! Every bus the controller can talk to (SocketCAN hardware, the in-process

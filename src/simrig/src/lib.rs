@@ -1,3 +1,4 @@
+#![forbid(unsafe_code)]
 //! gustrig-simrig: the virtual rig.
 //!
 //! Simulated DAQ, RSC drive and tunnel air-data nodes that speak the real CAN

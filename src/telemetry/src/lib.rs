@@ -1,3 +1,4 @@
+#![forbid(unsafe_code)]
 //! gustrig-telemetry: the only crate that touches MCAP files.
 //!
 //! A session is one MCAP file with a fixed set of JSON channels (schemas in `schema.rs`), the
