@@ -116,11 +116,7 @@ fn each_crate_depends_only_on_what_its_layer_allows() {
 /// why: everything else is `#![forbid(unsafe_code)]` at its crate root or under the
 /// workspace's `deny`.
 const UNSAFE_EXCEPTIONS: &[(&str, usize, &str)] = &[
-    (
-        "src/cli/main.rs",
-        1,
-        "the counting global allocator of `gustrig bench`",
-    ),
+    ("src/cli/main.rs", 1, "SIGPIPE back to its default in main"),
     (
         "src/session/src/preflight.rs",
         1,
