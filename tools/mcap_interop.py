@@ -4,7 +4,8 @@
 Reads SESSION with the `mcap` package twice (through the summary and chunk indexes, and
 linearly from the first byte, CRCs validated both ways), and compares what it finds with
 `gustrig mcap info --json`: the channel list (topic, message encoding, schema name and
-encoding), message counts and time ranges per topic, attachments and metadata. Also checks
+encoding), message counts and time ranges per topic, attachments (with their media types)
+and metadata, and that the header's library names gustrig. Also checks
 that every schema is non-empty and every jsonschema-encoded schema parses as a JSON object,
 and decodes every protobuf message with the `protobuf` package from the schema's own
 FileDescriptorSet (as Foxglove does): schema-v3 blocks must tile the ticks without gap or
@@ -105,7 +106,16 @@ def python_view(path):
             counts[channel.topic] += 1
             lo, hi = times.get(channel.topic, (message.log_time, message.log_time))
             times[channel.topic] = (min(lo, message.log_time), max(hi, message.log_time))
-        attachments = [a.name for a in reader.iter_attachments()]
+        attachments = []
+        for a in reader.iter_attachments():
+            attachments.append(a.name)
+            # What the file is: a reader picks a viewer by it, so no rewrite may lose it.
+            want = {".toml": "application/toml", ".dbc": "text/plain"}.get(Path(a.name).suffix)
+            if want is not None and a.media_type != want:
+                problems.append(f"attachment {a.name}: media type {a.media_type!r}, expected {want!r}")
+        library = reader.get_header().library
+        if not library.startswith("gustrig/"):
+            problems.append(f"header library is {library!r}; expected gustrig/VERSION")
         metadata = {}
         for m in reader.iter_metadata():
             metadata.update(m.metadata)

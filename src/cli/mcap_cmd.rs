@@ -40,8 +40,7 @@ fn unpack(file: &Path, out: &Path, force: bool) -> CmdResult {
         .insert("unpacked_from".into(), file.display().to_string());
     let mut w = SessionWriter::create_per_tick(out, &info).map_err(runtime)?;
     for (n, d) in &s.attachments {
-        w.attach(n, "application/octet-stream", d)
-            .map_err(runtime)?;
+        w.attach(n, s.media_type_of(n), d).map_err(runtime)?;
     }
     // One time-ordered stream, as a run would have logged it per tick.
     let mut all: Vec<(u64, Topic, &[u8])> = Vec::new();

@@ -133,8 +133,7 @@ pub fn run(a: ReplayArgs) -> CmdResult {
             // The original attachments stay as they were (so the new file still verifies
             // against the recorded rig); the override rides along beside them.
             for (n, d) in &s.attachments {
-                w.attach(n, "application/octet-stream", d)
-                    .map_err(runtime)?;
+                w.attach(n, s.media_type_of(n), d).map_err(runtime)?;
             }
             if let Some(r) = &a.rig {
                 let text = std::fs::read(r).map_err(bad_input)?;

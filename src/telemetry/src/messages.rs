@@ -20,12 +20,24 @@ pub struct MessageRef<'a> {
 pub struct SessionMessages {
     pub topics: BTreeMap<String, Vec<(u64, Vec<u8>)>>,
     pub attachments: Vec<(String, Vec<u8>)>,
+    /// Each attachment's media type as recorded, by name.
+    pub attachment_media_types: BTreeMap<String, String>,
     pub metadata: BTreeMap<String, String>,
 }
 
 impl SessionMessages {
     pub fn topic(&self, name: &str) -> &[(u64, Vec<u8>)] {
         self.topics.get(name).map(Vec::as_slice).unwrap_or(&[])
+    }
+
+    /// The media type an attachment was recorded with, so that a rewritten file keeps it
+    /// (application/octet-stream when none was recorded).
+    pub fn media_type_of(&self, attachment: &str) -> &str {
+        self.attachment_media_types
+            .get(attachment)
+            .map(String::as_str)
+            .filter(|m| !m.is_empty())
+            .unwrap_or("application/octet-stream")
     }
 }
 
@@ -44,13 +56,13 @@ pub fn visit_messages(
     visit: &mut dyn FnMut(MessageRef<'_>),
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<BTreeMap<String, String>, TelemetryError> {
-    visit_all(path, visit, &mut |_, _| {}, progress)
+    visit_all(path, visit, &mut |_, _, _| {}, progress)
 }
 
 fn visit_all(
     path: &Path,
     visit: &mut dyn FnMut(MessageRef<'_>),
-    attachment: &mut dyn FnMut(String, Vec<u8>),
+    attachment: &mut dyn FnMut(String, String, Vec<u8>),
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<BTreeMap<String, String>, TelemetryError> {
     let bytes = read_file(path)?;
@@ -67,7 +79,7 @@ fn visit_bytes(
     bytes: &[u8],
     name: &str,
     visit: &mut dyn FnMut(MessageRef<'_>),
-    attachment: &mut dyn FnMut(String, Vec<u8>),
+    attachment: &mut dyn FnMut(String, String, Vec<u8>),
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<BTreeMap<String, String>, TelemetryError> {
     let p = name.to_string();
@@ -93,7 +105,9 @@ fn visit_bytes(
                 None => unknown.note(header.channel_id, record_at),
             },
             Item::Metadata(m) => metadata.extend(m.metadata),
-            Item::Attachment { header, data } => attachment(header.name, data.into_owned()),
+            Item::Attachment { header, data } => {
+                attachment(header.name, header.media_type, data.into_owned())
+            }
             _ => {}
         },
         progress,
@@ -115,6 +129,7 @@ pub fn read_messages(path: &Path) -> Result<SessionMessages, TelemetryError> {
 pub fn read_messages_bytes(bytes: &[u8], name: &str) -> Result<SessionMessages, TelemetryError> {
     let mut topics: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
     let mut attachments = Vec::new();
+    let mut attachment_media_types = BTreeMap::new();
     let metadata = visit_bytes(
         bytes,
         name,
@@ -124,12 +139,16 @@ pub fn read_messages_bytes(bytes: &[u8], name: &str) -> Result<SessionMessages, 
                 .or_default()
                 .push((m.log_time_ns, m.data.to_vec()));
         },
-        &mut |name, data| attachments.push((name, data)),
+        &mut |name, media_type, data| {
+            attachment_media_types.insert(name.clone(), media_type);
+            attachments.push((name, data));
+        },
         &mut |_, _| {},
     )?;
     Ok(SessionMessages {
         topics,
         attachments,
+        attachment_media_types,
         metadata,
     })
 }

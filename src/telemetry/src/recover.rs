@@ -94,6 +94,7 @@ pub fn recover_bytes<W: Write + Seek>(
         // Compression worker threads per recovery cost more than they save at session sizes.
         .compression_threads(0)
         .profile(profile)
+        .library(concat!("gustrig/", env!("CARGO_PKG_VERSION")))
         .create(sink)
         .map_err(mcap_err)?;
     let mut rw = Rewriter::default();

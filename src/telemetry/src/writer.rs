@@ -109,6 +109,7 @@ impl SessionWriter {
             .compression_level(9)
             .chunk_size(Some(1 << 20))
             .profile("gustrig")
+            .library(concat!("gustrig/", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
             .map_err(mcap_err)?;
         let mut channels = BTreeMap::new();
