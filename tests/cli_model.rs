@@ -140,7 +140,7 @@ fn simulate_json_rms_and_csv() {
 
 #[test]
 fn bad_input_exits_2_with_a_named_reason() {
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 6] = [
         (&["modes", "--rig", "no/such/rig.toml"], "no/such/rig.toml"),
         (&["modes", "--rig", RIG, "--kr", "-3"], "--kr"),
         (&["static", "--rig", RIG, "--u-mps", "nan"], "--u-mps"),
@@ -155,6 +155,19 @@ fn bad_input_exits_2_with_a_named_reason() {
                 "harmonic:f-hz=x,a1-deg=1",
             ],
             "f-hz",
+        ),
+        // Beyond the generator (and what dt = 1/2048 s resolves): once exit 0, 16 % off.
+        (
+            &[
+                "simulate",
+                "--rig",
+                RIG,
+                "--u-mps",
+                "18.5",
+                "--gust",
+                "harmonic:f-hz=1000,a1-deg=1",
+            ],
+            "highest frequency 50 Hz",
         ),
         (&["modes", "--rig", RIG, "--support", "l-99cm"], "l-99cm"),
     ];

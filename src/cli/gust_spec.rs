@@ -96,6 +96,50 @@ pub fn parse(spec: &str, cal: &GustCalibration, airspeed_mps: f64) -> Result<Gus
     Ok(sig)
 }
 
+/// Integration steps a period of the gust's highest component needs: RK4 at 1000 Hz with
+/// dt = 1/2048 s (2 steps a period) gave an answer 16 % off and 2000 Hz one 370× off, with
+/// exit 0.
+pub const MIN_STEPS_PER_PERIOD: f64 = 20.0;
+
+/// Refuses a gust the rig cannot make (fundamental above the generator's highest frequency)
+/// or the integrator cannot resolve (its highest component, 2f for a harmonic with a second
+/// harmonic, with fewer than [`MIN_STEPS_PER_PERIOD`] steps of `dt_s` a period).
+pub fn check_frequencies(signal: &GustSignal, max_gust_hz: f64, dt_s: f64) -> Result<()> {
+    let (fundamental, highest) = match signal {
+        GustSignal::Harmonic {
+            frequency_hz,
+            a2_rad,
+            ..
+        } => (
+            *frequency_hz,
+            if *a2_rad != 0.0 {
+                2.0 * frequency_hz
+            } else {
+                *frequency_hz
+            },
+        ),
+        GustSignal::Sweep { f1_hz, f2_hz, .. } => {
+            let f = f1_hz.max(*f2_hz);
+            (f, f)
+        }
+        GustSignal::None | GustSignal::Sampled(_) => return Ok(()),
+    };
+    if fundamental > max_gust_hz {
+        bail!(
+            "--gust: {fundamental} Hz is above the gust generator's highest frequency \
+             {max_gust_hz} Hz (gust_generator.frequency_ratio x max_speed_rev_per_s)"
+        );
+    }
+    let resolved_hz = 1.0 / (MIN_STEPS_PER_PERIOD * dt_s);
+    if highest > resolved_hz {
+        bail!(
+            "--gust: its {highest} Hz component has fewer than {MIN_STEPS_PER_PERIOD} steps of \
+             integration.dt_s = {dt_s} s a period; expected at most {resolved_hz:.1} Hz"
+        );
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -124,6 +168,27 @@ mod tests {
         assert!(e.to_string().contains("f-hz"), "{e}");
         assert!(parse("square:f-hz=1", &cal(), 18.5).is_err());
         assert!(parse("harmonic:f-hz=inf,a1-deg=1", &cal(), 18.5).is_err());
+    }
+
+    #[test]
+    fn frequencies_the_rig_or_the_integrator_cannot_make_are_refused() {
+        let c = cal();
+        let ok = parse("harmonic:f-hz=25,a1-deg=1,a2-deg=0.2", &c, 18.5).expect("parses");
+        assert!(check_frequencies(&ok, 44.0, 1.0 / 2048.0).is_ok());
+        let fast = parse("harmonic:f-hz=1000,a1-deg=1", &c, 18.5).expect("parses");
+        let e = check_frequencies(&fast, 44.0, 1.0 / 2048.0).expect_err("refused");
+        assert!(e.to_string().contains("highest frequency 44 Hz"), "{e}");
+        // Within the drive but not the step: 2f = 120 Hz against 2048/20 = 102.4 Hz.
+        let e = check_frequencies(
+            &parse("harmonic:f-hz=60,a1-deg=1,a2-deg=0.1", &c, 18.5).expect("parses"),
+            100.0,
+            1.0 / 2048.0,
+        )
+        .expect_err("refused");
+        assert!(e.to_string().contains("102.4 Hz"), "{e}");
+        let sweep = parse("sweep:f1-hz=0,f2-hz=50,period-s=4,amp-deg=1", &c, 18.5).expect("p");
+        assert!(check_frequencies(&sweep, 44.0, 1.0 / 2048.0).is_err());
+        assert!(check_frequencies(&GustSignal::None, 44.0, 1.0 / 2048.0).is_ok());
     }
 
     #[test]

@@ -98,6 +98,9 @@ pub fn run(a: SimulateArgs) -> CmdResult {
         p.nonlinear_structure = false;
     }
     let signal = gust_spec::parse(&a.gust, &cfg.gust_calibration(), u).map_err(bad_input)?;
+    let g = &cfg.gust_generator;
+    gust_spec::check_frequencies(&signal, g.frequency_ratio * g.max_speed_rev_per_s, p.dt_s)
+        .map_err(bad_input)?;
     let distribution = match (a.gust_center, a.gust_sigma) {
         (Some(c), Some(s)) => SpanDistribution::Normal {
             center: c,
