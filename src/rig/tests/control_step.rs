@@ -354,3 +354,122 @@ fn a_tick_allocates_nothing() {
     }
     assert_eq!(total, 0, "allocations in 10 000 ticks");
 }
+
+/// Every kind of point, a prompt, a pause, bus events, a trip, its re-arm and an abort.
+const BUSY_PLAN: &str = r#"
+[plan]
+name = "busy"
+[[point]]
+kind = "harmonic"
+airspeed_mps = 18.5
+frequencies_hz = [12.5, 20.0]
+settle_s = 0.5
+record_s = 1.0
+[[point]]
+kind = "hold"
+duration_s = 0.5
+prompt = "change the support"
+[[point]]
+kind = "sweep"
+airspeed_mps = 18.5
+f1_hz = 5.0
+f2_hz = 20.0
+period_s = 2.0
+repeats = 2
+[[point]]
+kind = "static"
+airspeed_mps = 18.5
+settle_s = 0.5
+record_s = 0.5
+[[point]]
+kind = "harmonic"
+airspeed_mps = 18.5
+frequencies_hz = [10.0]
+settle_s = 1.0
+record_s = 30.0
+"#;
+
+#[test]
+fn no_path_of_the_step_allocates() {
+    use gustrig_rig::can::BusEvent;
+    let plan = TestPlan::from_toml_str(BUSY_PLAN, "busy.toml").expect("plan");
+    let mut c = Controller::new(&plan, limits());
+    let mut n = nodes();
+    let mut inbox: Vec<RawFrame> = Vec::with_capacity(64);
+    let mut total = 0;
+    let mut seen_states = Vec::new();
+    let mut segments = Vec::new();
+    let mut tripped = false;
+    for tick in 0..12_000u64 {
+        let state = c.state();
+        // The operator: start, a pause and its resume, the prompt's resume, a re-arm and a
+        // new start after the trip, an abort at the end.
+        let op = match tick {
+            40 => OperatorCommand::Start,
+            300 => OperatorCommand::Pause,
+            400 => OperatorCommand::Resume,
+            11_000 => OperatorCommand::Abort,
+            _ if state == SupervisorState::Holding && tick.is_multiple_of(64) => {
+                OperatorCommand::Resume
+            }
+            _ if state == SupervisorState::Latched && tick.is_multiple_of(256) => {
+                OperatorCommand::Rearm
+            }
+            _ if state == SupervisorState::Safe && tripped && tick.is_multiple_of(256) => {
+                OperatorCommand::Start
+            }
+            _ => OperatorCommand::None,
+        };
+        let events: &[BusEvent] = match tick {
+            500 => &[BusEvent::ErrorWarning],
+            520 => &[BusEvent::ErrorActive, BusEvent::ArbitrationLost],
+            _ => &[],
+        };
+        // A tip acceleration over the limit in the last point, cleared a second later.
+        if tick == 6_000 {
+            n.tip_accel = 150.0;
+        }
+        if tick == 6_256 {
+            n.tip_accel = 2.0;
+        }
+        let before = ALLOCS.load(Ordering::SeqCst);
+        COUNT_HERE.with(|c| c.set(true));
+        let out = c.step(&TickInputs {
+            frames: &inbox,
+            bus_events: events,
+            operator: op,
+            overrun: false,
+            logger_failed: false,
+            clearance: None,
+        });
+        COUNT_HERE.with(|c| c.set(false));
+        total += ALLOCS.load(Ordering::SeqCst) - before;
+        tripped |= out.record.trip.is_some();
+        if seen_states.last() != Some(&out.record.state) {
+            seen_states.push(out.record.state);
+        }
+        if segments.last() != Some(&out.record.segment) {
+            segments.push(out.record.segment);
+        }
+        n.react(tick, &out.tx);
+        inbox.clear();
+        inbox.extend_from_slice(&n.out);
+    }
+    assert_eq!(total, 0, "allocations over every path");
+    // The run went where the test says it went, or the zero above proves little.
+    for s in [
+        SupervisorState::Running,
+        SupervisorState::Holding,
+        SupervisorState::Aborting,
+        SupervisorState::Latched,
+    ] {
+        assert!(seen_states.contains(&s), "never {s:?}: {seen_states:?}");
+    }
+    assert!(tripped, "no trip: {seen_states:?}");
+    for seg in 0..=4 {
+        assert!(
+            segments.contains(&seg),
+            "segment {seg} never ran: {segments:?}"
+        );
+    }
+}
