@@ -185,6 +185,12 @@ pub fn flutter(a: FlutterArgs) -> CmdResult {
                 "flutter_mode_kind": r.flutter_mode_kind.map(|k| k.as_str()),
                 "flutter_mode_energy_fractions": r.flutter_mode_energy_fractions,
                 "divergence_speed_mps": r.divergence_speed_mps,
+                "first_instability": match (r.flutter_speed_mps, r.divergence_speed_mps) {
+                    (Some(f), Some(d)) if d < f => Some("divergence"),
+                    (Some(_), _) => Some("flutter"),
+                    (None, Some(_)) => Some("divergence"),
+                    (None, None) => None,
+                },
                 "sweep": sweep,
             })
         );
@@ -202,7 +208,12 @@ pub fn flutter(a: FlutterArgs) -> CmdResult {
             _ => println!("no flutter between {lo} and {hi} m/s"),
         }
         if let Some(d) = r.divergence_speed_mps {
-            println!("static divergence (real root) at about U = {d:.1} m/s");
+            let first = match r.flutter_speed_mps {
+                Some(u) if d < u => ", before flutter: the first instability",
+                None => ": the first instability",
+                _ => "",
+            };
+            println!("static divergence at U = {d:.2} m/s{first}");
         }
         if let Some(last) = r.sweep.last() {
             println!("tracked roots at U = {:.1} m/s:", last.airspeed_mps);

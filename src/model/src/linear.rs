@@ -170,6 +170,8 @@ pub fn flutter_sweep(
     };
     let mut u = u_min_mps.max(0.5);
     let mut state: Option<Vec<f64>> = None;
+    // The equilibrium at `prev_u`, where the sweep was last stable: divergence bisects from it.
+    let mut prev_state: Option<Vec<f64>> = None;
     let mut tracked: Vec<Complex<f64>> = Vec::new();
     let mut prev_u = u;
     let mut prev_real_max = f64::NEG_INFINITY;
@@ -192,7 +194,11 @@ pub fn flutter_sweep(
                     continue;
                 }
                 if result.divergence_speed_mps.is_none() {
-                    result.divergence_speed_mps = Some(u);
+                    result.divergence_speed_mps = Some(if result.sweep.is_empty() {
+                        u
+                    } else {
+                        bisect_divergence(params, theta0_rad, prev_u, u, state.clone())
+                    });
                 }
                 break;
             }
@@ -217,7 +223,11 @@ pub fn flutter_sweep(
             .map(|l| l.re)
             .fold(f64::NEG_INFINITY, f64::max);
         if real_root_max > 0.0 && result.divergence_speed_mps.is_none() {
-            result.divergence_speed_mps = Some(u);
+            result.divergence_speed_mps = Some(if result.sweep.is_empty() {
+                u
+            } else {
+                bisect_divergence(params, theta0_rad, prev_u, u, prev_state.clone())
+            });
         }
         result.sweep.push(TrackedPoint {
             airspeed_mps: u,
@@ -245,9 +255,45 @@ pub fn flutter_sweep(
         }
         prev_real_max = real_max;
         prev_u = u;
+        prev_state = state.clone();
         u += step;
     }
     Ok(result)
+}
+
+/// The static divergence speed between a stable `lo` and a diverged `hi`, to 1e-3 m/s: the
+/// first speed with a real root in the right half plane or no static equilibrium at all (the
+/// fold), so that its order against the flutter speed is right (the grid alone put it at
+/// 68.0 m/s, after a flutter at 67.83, where it is at 67.53). `state` is the equilibrium at
+/// `lo`, the warm start a fold needs. Returns the diverged side.
+fn bisect_divergence(
+    params: &ModelParams,
+    theta0_rad: f64,
+    mut lo: f64,
+    mut hi: f64,
+    mut state: Option<Vec<f64>>,
+) -> f64 {
+    while hi - lo > 1e-3 {
+        let mid = 0.5 * (lo + hi);
+        let flow = Flow {
+            airspeed_mps: mid,
+            theta0_rad,
+        };
+        match linear_roots(params, flow, state.as_deref()) {
+            Ok((ev, eq, _)) => {
+                if ev.iter().any(|l| l.im.abs() < 1e-9 && l.re > 0.0) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                    state = Some(eq);
+                }
+            }
+            Err(ModelError::NoEquilibrium { .. }) | Err(ModelError::Diverged { .. }) => hi = mid,
+            // Anything else says nothing about divergence: keep the bracket found so far.
+            Err(_) => break,
+        }
+    }
+    hi
 }
 
 type Crossing = (f64, Complex<f64>, Vec<f64>, DMatrix<f64>);

@@ -297,3 +297,22 @@ fn snapshot_restore_is_bit_exact() {
     m.advance_to(1.0).expect("run");
     assert_eq!(a, m.state().to_vec());
 }
+
+/// With the coupled damping model the first instability at theta0 = 0 is a static divergence
+/// just below the flutter speed; refined by bisection it no longer depends on the sweep's
+/// grid (at a 1 m/s step the grid alone put it at 68.0 m/s, after the flutter at 67.83).
+#[test]
+fn divergence_is_refined_and_ordered_against_flutter() {
+    let mut p = params_at(22.7625);
+    p.damping = gustrig_model::DampingModel::Coupled;
+    let coarse = flutter_sweep(&p, 0.0, 60.0, 70.0, 1.0).expect("sweep");
+    let fine = flutter_sweep(&p, 0.0, 60.0, 70.0, 0.5).expect("sweep");
+    let (dc, df) = (
+        coarse.divergence_speed_mps.expect("divergence"),
+        fine.divergence_speed_mps.expect("divergence"),
+    );
+    assert!((dc - df).abs() < 2e-3, "grid-dependent: {dc} vs {df}");
+    assert!((dc - 67.49).abs() < 0.02, "divergence at {dc}");
+    let uf = coarse.flutter_speed_mps.expect("flutter");
+    assert!(dc < uf, "divergence {dc} comes before flutter {uf}");
+}
