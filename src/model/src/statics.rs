@@ -34,7 +34,20 @@ pub fn static_equilibrium(model: &Model) -> Result<StaticSolution, ModelError> {
             // Time marching with the physical damping: slower but robust (the paper's method).
             m.set_state(&x)?;
             m.set_time(0.0);
-            m.advance_to(MARCH_S)?;
+            let u = m.flow().airspeed_mps;
+            // Past a static fold or divergence there is nothing to march to: say so, rather
+            // than report the march's blow-up as if a simulation had been asked for.
+            m.advance_to(MARCH_S).map_err(|e| match e {
+                ModelError::Diverged { .. } => ModelError::NoEquilibrium {
+                    airspeed_mps: u,
+                    reason: format!(
+                        "Newton did not converge and the time march towards it diverged ({e}): \
+                         past a static fold or divergence near this speed (gustrig flutter \
+                         gives the divergence speed)"
+                    ),
+                },
+                other => other,
+            })?;
             let mut x = m.state().to_vec();
             let it = newton(&mut m, &mut x).map_err(|reason| ModelError::NoEquilibrium {
                 airspeed_mps: m.flow().airspeed_mps,
