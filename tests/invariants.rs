@@ -84,6 +84,11 @@ fn each_crate_depends_only_on_what_its_layer_allows() {
             );
         }
     }
+    // The controller runs against hardware as against the virtual rig: it cannot know it.
+    assert!(
+        !of("gustrig-rig").iter().any(|d| d == "gustrig-simrig"),
+        "gustrig-rig depends on the virtual rig"
+    );
     for d in of("gustrig-config") {
         assert!(
             !RUNTIME.contains(&d.as_str()),
