@@ -323,6 +323,27 @@ fn drive_silence_trips_on_heartbeat_or_ack() {
     );
 }
 
+/// One step with this thread's allocations counted: its outputs and how many it made.
+fn counted_step(
+    c: &mut Controller,
+    frames: &[RawFrame],
+    bus_events: &[gustrig_rig::can::BusEvent],
+    operator: OperatorCommand,
+) -> (gustrig_rig::control::TickOutputs, usize) {
+    let before = ALLOCS.load(Ordering::SeqCst);
+    COUNT_HERE.with(|c| c.set(true));
+    let out = c.step(&TickInputs {
+        frames,
+        bus_events,
+        operator,
+        overrun: false,
+        logger_failed: false,
+        clearance: None,
+    });
+    COUNT_HERE.with(|c| c.set(false));
+    (out, ALLOCS.load(Ordering::SeqCst) - before)
+}
+
 #[test]
 fn a_tick_allocates_nothing() {
     let plan = TestPlan::from_toml_str(PLAN, "t.toml").expect("plan");
@@ -336,18 +357,8 @@ fn a_tick_allocates_nothing() {
         } else {
             OperatorCommand::None
         };
-        let before = ALLOCS.load(Ordering::SeqCst);
-        COUNT_HERE.with(|c| c.set(true));
-        let out = c.step(&TickInputs {
-            frames: &inbox,
-            bus_events: &[],
-            operator: op,
-            overrun: false,
-            logger_failed: false,
-            clearance: None,
-        });
-        COUNT_HERE.with(|c| c.set(false));
-        total += ALLOCS.load(Ordering::SeqCst) - before;
+        let (out, allocs) = counted_step(&mut c, &inbox, &[], op);
+        total += allocs;
         n.react(tick, &out.tx);
         inbox.clear();
         inbox.extend_from_slice(&n.out);
@@ -432,18 +443,8 @@ fn no_path_of_the_step_allocates() {
         if tick == 6_256 {
             n.tip_accel = 2.0;
         }
-        let before = ALLOCS.load(Ordering::SeqCst);
-        COUNT_HERE.with(|c| c.set(true));
-        let out = c.step(&TickInputs {
-            frames: &inbox,
-            bus_events: events,
-            operator: op,
-            overrun: false,
-            logger_failed: false,
-            clearance: None,
-        });
-        COUNT_HERE.with(|c| c.set(false));
-        total += ALLOCS.load(Ordering::SeqCst) - before;
+        let (out, allocs) = counted_step(&mut c, &inbox, events, op);
+        total += allocs;
         tripped |= out.record.trip.is_some();
         if seen_states.last() != Some(&out.record.state) {
             seen_states.push(out.record.state);
