@@ -189,12 +189,8 @@ pub fn identify_record(
     pair_only: bool,
 ) -> Result<IdentifiedStep, String> {
     let band = if pair_only {
-        identify(input, outputs, 256.0, options).map(|identification| BandModes {
-            identification,
-            pair: [0, 1],
-            extra: Vec::new(),
-            extra_rejected: Some("only the pair was asked for".into()),
-        })
+        identify(input, outputs, 256.0, options)
+            .map(|id| BandModes::pair_only(id, "only the pair was asked for".into()))
     } else {
         identify_band(input, outputs, 256.0, options)
     }

@@ -40,6 +40,16 @@ pub struct BandModes {
 }
 
 impl BandModes {
+    /// The pair's fit alone, with why no further mode is reported.
+    pub fn pair_only(identification: Identification, why: String) -> Self {
+        Self {
+            identification,
+            pair: [0, 1],
+            extra: Vec::new(),
+            extra_rejected: Some(why),
+        }
+    }
+
     /// The pair's two modes.
     pub fn pair_modes(&self) -> [&ModeEstimate; 2] {
         [
@@ -75,15 +85,14 @@ pub fn identify_band(
         n_modes: 3,
         ..options.clone()
     };
-    let rejected = |why: String| BandModes {
-        identification: pair.clone(),
-        pair: [0, 1],
-        extra: Vec::new(),
-        extra_rejected: Some(why),
-    };
     let three = match identify(input, outputs, sample_rate_hz, &more) {
         Ok(t) => t,
-        Err(e) => return Ok(rejected(format!("no fit with three modes: {e}"))),
+        Err(e) => {
+            return Ok(BandModes::pair_only(
+                pair,
+                format!("no fit with three modes: {e}"),
+            ));
+        }
     };
     Ok(match extra_mode(&pair, &three, outputs.len()) {
         Ok((pair_idx, extra)) => BandModes {
@@ -92,7 +101,7 @@ pub fn identify_band(
             extra: vec![extra],
             extra_rejected: None,
         },
-        Err(why) => rejected(why),
+        Err(why) => BandModes::pair_only(pair, why),
     })
 }
 

@@ -12,6 +12,7 @@ use std::fmt;
 use std::io::{self, BufRead, Read, Write};
 
 use gustrig_frames::RawFrame;
+use gustrig_frames::hex::{Hex, digit_value as hex_value};
 
 /// One frame of a log.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
@@ -176,8 +177,6 @@ impl<'a> Cursor<'a> {
 fn is_blank(b: u8) -> bool {
     b == b' ' || b == b'\t'
 }
-
-use gustrig_frames::hex::{Hex, digit_value as hex_value};
 
 fn is_iface_byte(b: u8) -> bool {
     b.is_ascii_graphic()
