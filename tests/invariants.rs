@@ -84,11 +84,23 @@ fn each_crate_depends_only_on_what_its_layer_allows() {
             );
         }
     }
-    // The controller runs against hardware as against the virtual rig: it cannot know it.
-    assert!(
-        !of("gustrig-rig").iter().any(|d| d == "gustrig-simrig"),
-        "gustrig-rig depends on the virtual rig"
-    );
+    // The control step is pure: plans, step, supervisor, records and predictor need the
+    // frames, the model and serde, never a bus, a runtime or another layer.
+    for d in of("gustrig-control") {
+        assert!(
+            !RUNTIME.contains(&d.as_str())
+                && (!d.starts_with("gustrig-")
+                    || ["gustrig-frames", "gustrig-model"].contains(&d.as_str())),
+            "gustrig-control depends on {d}: the control step knows no bus and no other layer"
+        );
+    }
+    // The CAN backends carry frames; they know nothing of plans or the virtual rig.
+    for d in of("gustrig-rig") {
+        assert!(
+            d == "gustrig-frames" || !d.starts_with("gustrig-"),
+            "gustrig-rig depends on {d}"
+        );
+    }
     for d in of("gustrig-config") {
         assert!(
             !RUNTIME.contains(&d.as_str()),
@@ -138,12 +150,12 @@ const UNSAFE_EXCEPTIONS: &[(&str, usize, &str)] = &[
         "a counting global allocator",
     ),
     (
-        "src/rig/tests/control_step.rs",
+        "src/control/tests/control_step.rs",
         1,
         "a counting global allocator",
     ),
     (
-        "src/rig/tests/clearance_step.rs",
+        "src/control/tests/clearance_step.rs",
         1,
         "a counting global allocator",
     ),
@@ -207,6 +219,7 @@ fn unsafe_appears_only_where_listed() {
         "src/model/src/lib.rs",
         "src/clearance/src/lib.rs",
         "src/config/src/lib.rs",
+        "src/control/src/lib.rs",
         "src/rig/src/lib.rs",
         "src/simrig/src/lib.rs",
         "src/telemetry/src/lib.rs",

@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use gustrig_config::RigConfig;
-use gustrig_rig::control::{Event, SupervisorState, TestPlan, TickRecord, Trip};
+use gustrig_control::{Event, SupervisorState, TestPlan, TickRecord, Trip};
 use gustrig_session::{Outcome, RunSpec, run_virtual};
 
 mod common;
@@ -70,10 +70,10 @@ fn run(tag: &str, plan_text: &str, faults: &str, rearm_after_s: Option<f64>) -> 
     }
 }
 
-fn limits(cfg: &RigConfig) -> gustrig_rig::control::ControlLimits {
+fn limits(cfg: &RigConfig) -> gustrig_control::ControlLimits {
     let s = &cfg.safety;
     let ms = |v: u32| ((f64::from(v) * 0.256).ceil() as u32).max(1);
-    gustrig_rig::control::ControlLimits {
+    gustrig_control::ControlLimits {
         gust_frequency_ratio: cfg.gust_generator.frequency_ratio,
         max_rsc_speed_rev_per_s: s.max_rsc_speed_rev_per_s,
         max_tip_accel_mps2: s.max_tip_accel_mps2,
@@ -87,7 +87,7 @@ fn limits(cfg: &RigConfig) -> gustrig_rig::control::ControlLimits {
         airspeed_timeout_ticks: 30 * 256,
         stop_timeout_ticks: ms(s.stop_timeout_ms),
         stopped_speed_rev_per_s: s.stopped_speed_rev_per_s,
-        step_revision: gustrig_rig::control::STEP_REVISION,
+        step_revision: gustrig_control::STEP_REVISION,
         send_tunnel_setpoint: true,
     }
 }
@@ -113,7 +113,7 @@ fn estops(session: &Path) -> Vec<(u64, u8)> {
             if f["id"] == 1 {
                 let hex = f["data"].as_str().expect("hex");
                 let reason = u8::from_str_radix(&hex[2..4], 16).expect("reason byte");
-                out.push((t / gustrig_rig::control::TICK_NS, reason));
+                out.push((t / gustrig_control::TICK_NS, reason));
             }
         }
     }
@@ -432,7 +432,7 @@ fn a_refused_re_arm_keeps_the_trip_and_its_reason() {
     assert!(
         refusals.iter().all(|e| **e
             == Event::PreArmRefused {
-                reason: gustrig_rig::control::PreArmFailure::OverLimit { channel: 2 }
+                reason: gustrig_control::PreArmFailure::OverLimit { channel: 2 }
             }),
         "{refusals:?}"
     );

@@ -14,6 +14,7 @@
 #[cfg(test)]
 extern crate std;
 
+pub mod bus;
 pub mod busload;
 pub mod error;
 pub mod frame;
@@ -25,6 +26,7 @@ pub mod signal;
 pub mod table;
 pub mod timing;
 
+pub use bus::{BusEvent, BusState, ControllerProblem};
 pub use error::{DecodeError, EncodeError, RawFrameError};
 pub use frame::Frame;
 pub use ids::{NodeId, id, node};

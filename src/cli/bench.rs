@@ -6,8 +6,8 @@ use std::time::Instant;
 
 use clap::Subcommand;
 use gustrig_config::RigConfig;
+use gustrig_control::{Controller, TICK_NS};
 use gustrig_model::{Flow, GustInput, GustSignal, Model, ModelParams};
-use gustrig_rig::control::{Controller, TICK_NS};
 use gustrig_session::clearance_live::LiveClearance;
 use serde_json::json;
 

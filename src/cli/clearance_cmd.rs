@@ -17,8 +17,8 @@ use gustrig_clearance::{
     update_or_reason,
 };
 use gustrig_config::{RigConfig, SupportSelect};
-use gustrig_rig::control::TestPlan;
-use gustrig_rig::control::plan::Excitation;
+use gustrig_control::TestPlan;
+use gustrig_control::plan::Excitation;
 use gustrig_session::clearance_live::candidates;
 use gustrig_telemetry::Topic;
 use serde::Serialize;
@@ -255,7 +255,7 @@ pub fn run(a: ClearanceArgs) -> CmdResult {
 fn estimates(
     a: &ClearanceArgs,
     rig: &RigConfig,
-    first_sweep: Option<&gustrig_rig::control::plan::Segment>,
+    first_sweep: Option<&gustrig_control::plan::Segment>,
     steps: Vec<StepOut>,
     last_trip: Option<String>,
 ) -> Result<ClearanceOut, Failure> {

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::anyhow;
 use clap::{Args, ValueEnum};
-use gustrig_rig::control::{CHANNELS, OperatorCommand};
+use gustrig_control::{CHANNELS, OperatorCommand};
 use gustrig_session::live::{LiveClient, LiveStatus, text_of};
 use serde_json::json;
 

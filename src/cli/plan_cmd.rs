@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Subcommand;
 use gustrig_config::RigConfig;
-use gustrig_rig::control::TestPlan;
+use gustrig_control::TestPlan;
 
 use crate::exit::{CmdResult, bad_input, runtime};
 use crate::run::plan_check;

@@ -42,7 +42,7 @@ pub fn enter_resumes(operator: Arc<std::sync::atomic::AtomicU8>) {
         return;
     }
     let Some(resume) =
-        gustrig_session::live::command_code(gustrig_rig::control::OperatorCommand::Resume)
+        gustrig_session::live::command_code(gustrig_control::OperatorCommand::Resume)
     else {
         return;
     };

@@ -12,8 +12,8 @@ use std::path::PathBuf;
 use anyhow::{Context, anyhow};
 use clap::Args;
 use gustrig_config::{RigConfig, SensorKind};
-use gustrig_rig::control::TestPlan;
-use gustrig_rig::control::plan::Excitation;
+use gustrig_control::TestPlan;
+use gustrig_control::plan::Excitation;
 use serde::Serialize;
 use serde_json::Value;
 

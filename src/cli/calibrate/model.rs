@@ -12,8 +12,8 @@ use std::path::PathBuf;
 use anyhow::{Context, anyhow};
 use clap::Args;
 use gustrig_config::{RigConfig, SupportSelect};
-use gustrig_rig::control::plan::Excitation;
-use gustrig_rig::control::{CHANNELS, Controller, TestPlan, TickRecord};
+use gustrig_control::plan::Excitation;
+use gustrig_control::{CHANNELS, Controller, TestPlan, TickRecord};
 use gustrig_telemetry::Topic;
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -252,7 +252,7 @@ fn predict(
         .collect::<Result<_, _>>()?;
     // Building a predictor (modes, static equilibria) costs far more than a dwell's ticks:
     // one per session, cloned fresh for each dwell.
-    let fresh: Vec<gustrig_rig::predictor::Predictor> = sessions
+    let fresh: Vec<gustrig_control::predictor::Predictor> = sessions
         .iter()
         .zip(&cfgs)
         .map(|(sd, cfg)| gustrig_session::predictor_for(cfg, &sd.plan).map_err(|e| e.to_string()))

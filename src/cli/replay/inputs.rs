@@ -5,11 +5,11 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use anyhow::anyhow;
-use gustrig_frames::RawFrame;
-use gustrig_rig::BusEvent;
-use gustrig_rig::control::{
+use gustrig_control::{
     ClearanceVerdict, ControlLimits, OperatorCommand, TICK_NS, TestPlan, TickInputs,
 };
+use gustrig_frames::RawFrame;
+use gustrig_rig::BusEvent;
 use gustrig_telemetry::{SessionMessages, Topic, decode_can};
 use serde_json::Value;
 

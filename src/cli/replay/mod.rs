@@ -16,8 +16,8 @@ use std::path::PathBuf;
 use anyhow::{Context, anyhow};
 use clap::Args;
 use gustrig_config::RigConfig;
+use gustrig_control::Controller;
 use gustrig_frames::RawFrame;
-use gustrig_rig::control::Controller;
 use gustrig_session::blocks::{BlockMessage, Packer};
 use gustrig_session::prediction_record::write_prediction_json;
 use gustrig_telemetry::{SessionInfo, SessionWriter, Topic, schema_version_of};
@@ -255,7 +255,7 @@ pub fn run(a: ReplayArgs) -> CmdResult {
                     "predictions not compared bit for bit: {why}; another model numerics may \
                      legitimately differ in the last bits"
                 );
-                println!("{}", diff.report(&gustrig_rig::control::record::CHANNELS));
+                println!("{}", diff.report(&gustrig_control::record::CHANNELS));
             }
         }
         return Ok(());
@@ -263,7 +263,7 @@ pub fn run(a: ReplayArgs) -> CmdResult {
     println!(
         "per point RMS (about zero) per channel: measured | logged prediction | new prediction"
     );
-    let names = gustrig_rig::control::record::CHANNELS;
+    let names = gustrig_control::record::CHANNELS;
     for (seg, acc) in &rms {
         let n = n_rec.get(seg).copied().unwrap_or(1).max(1) as f64;
         let label = plan
@@ -291,7 +291,7 @@ const JOB_BATCH: usize = 256;
 struct PredictionJob {
     k: u64,
     t: u64,
-    rec: gustrig_rig::control::TickRecord,
+    rec: gustrig_control::TickRecord,
 }
 
 /// What the prediction stage accumulates: the closeness report and, per point, the sums of
@@ -329,7 +329,7 @@ impl PredictionStage<'_> {
     fn run(
         self,
         jobs: std::sync::mpsc::Receiver<Vec<PredictionJob>>,
-        mut predictor: gustrig_rig::predictor::Predictor,
+        mut predictor: gustrig_control::predictor::Predictor,
         mut writer: Option<SessionWriter>,
     ) -> Result<PredictionTotals, Failure> {
         let mut pred_buf = Vec::with_capacity(512);

@@ -8,7 +8,7 @@
 
 use std::collections::BTreeMap;
 
-use gustrig_rig::predictor::{PREDICTED_CHANNELS, Prediction};
+use gustrig_control::predictor::{PREDICTED_CHANNELS, Prediction};
 use gustrig_session::MODEL_NUMERICS_KEY;
 use gustrig_session::prediction_record::v3_stored;
 use serde_json::Value;

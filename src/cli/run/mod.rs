@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use anyhow::{Context, anyhow};
 use clap::{Args, ValueEnum};
 use gustrig_config::{RigConfig, SupportSelect};
-use gustrig_rig::control::{ControlLimits, TestPlan};
+use gustrig_control::{ControlLimits, TestPlan};
 
 use crate::exit::{CmdResult, Failure, bad_input, runtime};
 
@@ -136,8 +136,7 @@ pub fn run(a: RunArgs) -> CmdResult {
     // Points done and rig seconds on a terminal: an hour's plan takes half a minute here.
     let rig_s = plan.nominal_duration_s().ceil().max(1.0) as usize;
     let bar = crate::progress::Progress::new(&plan.header.name, rig_s, "s of rig time");
-    let mut show = |rec: &gustrig_rig::control::TickRecord,
-                    _: Option<&gustrig_rig::control::Event>| {
+    let mut show = |rec: &gustrig_control::TickRecord, _: Option<&gustrig_control::Event>| {
         if rec.tick.is_multiple_of(256) {
             bar.set((rec.time_ns / 1_000_000_000) as usize);
         }
@@ -389,7 +388,7 @@ fn limits_for(
         airspeed_timeout_ticks: (plan.header.airspeed_timeout_s * 256.0) as u64,
         stop_timeout_ticks: ms_to_ticks(s.stop_timeout_ms),
         stopped_speed_rev_per_s: s.stopped_speed_rev_per_s,
-        step_revision: gustrig_rig::control::STEP_REVISION,
+        step_revision: gustrig_control::STEP_REVISION,
         send_tunnel_setpoint: cfg.tunnel.speed_control == gustrig_config::SpeedControl::Setpoint,
     })
 }

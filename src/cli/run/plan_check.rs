@@ -8,8 +8,8 @@ use std::collections::BTreeMap;
 
 use anyhow::anyhow;
 use gustrig_config::{RigConfig, SupportSelect};
-use gustrig_rig::control::TestPlan;
-use gustrig_rig::control::plan::{Excitation, Segment};
+use gustrig_control::TestPlan;
+use gustrig_control::plan::{Excitation, Segment};
 use serde::Serialize;
 
 use crate::exit::{Failure, bad_input};

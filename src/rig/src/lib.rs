@@ -7,8 +7,6 @@
 //! knows which one it runs against.
 
 pub mod can;
-pub mod control;
-pub mod predictor;
 
 pub use can::{
     BackendState, BusEvent, BusState, CanBackend, CanError, ControllerProblem, TimestampedFrame,

@@ -8,10 +8,10 @@
 //! predicted` with the stored prediction, recomputed from the tick block when unpacked. Blocks are aligned to multiples of 256 ticks, so one block is one second of
 //! session and one MCAP chunk (the writer flushes after each prediction block).
 
+use gustrig_control::predictor::{PREDICTED_CHANNELS, Prediction};
+use gustrig_control::record::N_CHANNELS;
+use gustrig_control::{TICK_NS, TickRecord};
 use gustrig_frames::RawFrame;
-use gustrig_rig::control::record::N_CHANNELS;
-use gustrig_rig::control::{TICK_NS, TickRecord};
-use gustrig_rig::predictor::{PREDICTED_CHANNELS, Prediction};
 use gustrig_telemetry::{Block, BlockError, Column, Topic, can_frames_json};
 
 use crate::prediction_record::{v3_count, v3_prediction_json, v3_value};

@@ -7,8 +7,8 @@
 
 use gustrig_clearance::{Action, Campaign, CampaignOptions, StepReport, StepRule, StepSample};
 use gustrig_config::{RigConfig, SupportSelect};
-use gustrig_rig::control::plan::ClearanceSpec;
-use gustrig_rig::control::{ClearanceStop, ClearanceVerdict, Event, TestPlan, TickRecord};
+use gustrig_control::plan::ClearanceSpec;
+use gustrig_control::{ClearanceStop, ClearanceVerdict, Event, TestPlan, TickRecord};
 
 use crate::error::SessionError;
 use crate::flutter_model::PredictorFlutterModel;

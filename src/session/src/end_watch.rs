@@ -3,7 +3,7 @@
 //! re-arm within the re-arm window; an escalated stop (the drive never confirmed it) ends it
 //! once the escalation has had time to work, as a stop that is NOT confirmed.
 
-use gustrig_rig::control::{Controller, OperatorCommand, SupervisorState, Trip};
+use gustrig_control::{Controller, OperatorCommand, SupervisorState, Trip};
 
 /// How long an escalation (EMERGENCY_STOP every 100 ms) runs before the run gives up waiting
 /// for the drive's confirmation: 5 s.

@@ -1,8 +1,8 @@
 //! The `/controller/events` records both runners write. One shape for both, because replay
 //! reads the operator commands, bus events and overruns back from them as the step's inputs.
 
+use gustrig_control::{Event, OperatorCommand};
 use gustrig_rig::BusEvent;
-use gustrig_rig::control::{Event, OperatorCommand};
 
 pub(crate) fn operator_json(tick: u64, op: OperatorCommand) -> Vec<u8> {
     serde_json::json!({"tick": tick, "operator": format!("{op:?}")})

@@ -18,7 +18,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::{publish_subscribe, request_response};
 
-use gustrig_rig::control::{N_CHANNELS, OperatorCommand};
+use gustrig_control::{N_CHANNELS, OperatorCommand};
 
 use crate::error::SessionError;
 

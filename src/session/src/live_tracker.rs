@@ -2,8 +2,8 @@
 //! one-second RMS per channel (measured and predicted), the current point, progress and ETA.
 //! Runs on the run's consumer thread; the buffers are sized once.
 
-use gustrig_rig::control::{N_CHANNELS, Phase, SupervisorState, TestPlan, TickRecord};
-use gustrig_rig::predictor::Prediction;
+use gustrig_control::predictor::Prediction;
+use gustrig_control::{N_CHANNELS, Phase, SupervisorState, TestPlan, TickRecord};
 
 use crate::live::LiveStatus;
 

@@ -12,8 +12,8 @@
 //! rounded to f32, recomputed when unpacked. Replay re-runs the predictor bit for bit, so the
 //! log's copy of the predictions is for plotting and reports.
 
+use gustrig_control::predictor::{PREDICTED_CHANNELS, Prediction};
 use gustrig_frames::messages::{daq_sample_a, daq_sample_b};
-use gustrig_rig::predictor::{PREDICTED_CHANNELS, Prediction};
 use gustrig_telemetry::FIRST_SCHEMA_VERSION;
 use serde::Serialize;
 

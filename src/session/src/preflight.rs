@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use gustrig_rig::control::TestPlan;
+use gustrig_control::TestPlan;
 
 use crate::error::SessionError;
 

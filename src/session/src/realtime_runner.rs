@@ -12,12 +12,12 @@ use std::sync::mpsc::{TrySendError, sync_channel};
 use std::time::Instant;
 
 use gustrig_config::RigConfig;
-use gustrig_frames::RawFrame;
-use gustrig_rig::can::CanBackend;
-use gustrig_rig::control::{
+use gustrig_control::{
     ControlLimits, Controller, Event, OperatorCommand, SupervisorState, TICK_NS, TestPlan,
     TickInputs, TickRecord,
 };
+use gustrig_frames::RawFrame;
+use gustrig_rig::can::CanBackend;
 use gustrig_telemetry::{LogItem, SessionInfo, SessionWriter, Topic};
 
 use crate::blocks::Packer;
@@ -116,12 +116,12 @@ struct LoopItem {
     event: Option<Event>,
     now_ns: u64,
     rx: [(u64, Option<RawFrame>); MAX_RX],
-    tx: [Option<RawFrame>; gustrig_rig::control::step::MAX_TX],
+    tx: [Option<RawFrame>; gustrig_control::step::MAX_TX],
     /// Replay feeds these back: the operator command and the bus events of this tick.
     operator: OperatorCommand,
     bus_events: [Option<gustrig_rig::BusEvent>; 4],
     overrun: bool,
-    clearance: Option<gustrig_rig::control::ClearanceVerdict>,
+    clearance: Option<gustrig_control::ClearanceVerdict>,
 }
 
 /// Rig time a real-clock run may take beyond the plan's nominal length (tunnel changes,
@@ -582,7 +582,7 @@ impl Arrivals {
 
 /// What the clearance's worker needs of one tick.
 struct ClearanceTick {
-    rec: gustrig_rig::control::TickRecord,
+    rec: gustrig_control::TickRecord,
     event: Option<Event>,
     gust_angle_rad: Option<f64>,
 }
@@ -593,7 +593,7 @@ fn clearance_worker(
     mut clearance: LiveClearance,
     ticks: std::sync::mpsc::Receiver<ClearanceTick>,
     outcomes: std::sync::mpsc::Sender<(u64, StepOutcome)>,
-    verdicts: std::sync::mpsc::Sender<gustrig_rig::control::ClearanceVerdict>,
+    verdicts: std::sync::mpsc::Sender<gustrig_control::ClearanceVerdict>,
 ) {
     for t in ticks {
         if let Some(o) = clearance.on_tick(&t.rec, t.event.as_ref(), t.gust_angle_rad) {
@@ -655,7 +655,7 @@ fn log_batch(item: &LoopItem) -> Vec<(Topic, u64, Vec<u8>)> {
 /// What the operator hears of one tick: its controller event and any operator command.
 fn shell_events(
     item: &LoopItem,
-    segments: &[gustrig_rig::control::plan::Segment],
+    segments: &[gustrig_control::plan::Segment],
 ) -> impl Iterator<Item = ShellEvent> {
     let tick = item.rec.tick;
     let event = item.event.map(|e| {

@@ -1,9 +1,9 @@
 //! Per-segment results: measured and predicted RMS per channel over the record window, and
 //! their ratio, as reported at the end of each test point.
 
-use gustrig_rig::control::TickRecord;
-use gustrig_rig::control::record::CHANNELS;
-use gustrig_rig::predictor::{PREDICTED_CHANNELS, Prediction};
+use gustrig_control::TickRecord;
+use gustrig_control::predictor::{PREDICTED_CHANNELS, Prediction};
+use gustrig_control::record::CHANNELS;
 use serde::Serialize;
 
 #[derive(Debug, Clone, Default)]

@@ -6,7 +6,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use gustrig_rig::control::TickRecord;
+use gustrig_control::TickRecord;
 use gustrig_telemetry::{
     Block, BlockError, MessageRef, SessionMessages, TelemetryError, Topic, read_messages,
     visit_messages,
@@ -125,7 +125,7 @@ impl Unpacker {
                     let data = frames_message(&frames);
                     emit(SessionItem::Message(MessageRef {
                         topic,
-                        log_time_ns: tick.wrapping_mul(gustrig_rig::control::TICK_NS),
+                        log_time_ns: tick.wrapping_mul(gustrig_control::TICK_NS),
                         data: &data,
                     }));
                 }

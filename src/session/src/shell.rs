@@ -354,7 +354,7 @@ async fn capture_task(
 mod tests {
     use super::*;
     use crate::live::LiveClient;
-    use gustrig_rig::control::OperatorCommand;
+    use gustrig_control::OperatorCommand;
     use gustrig_telemetry::{LogItem, SessionInfo};
 
     fn wait_until(what: &str, mut done: impl FnMut() -> bool) {

@@ -7,16 +7,16 @@ use std::path::Path;
 use std::time::Instant;
 
 use gustrig_config::{RigConfig, SupportSelect};
+use gustrig_control::predictor::Predictor;
+use gustrig_control::record::Phase;
+use gustrig_control::{
+    ControlLimits, Controller, Event, OperatorCommand, SupervisorState, TICK_NS, TestPlan,
+    TickInputs, TickRecord,
+};
 use gustrig_frames::RawFrame;
 use gustrig_rig::can::BusEvent;
 use gustrig_rig::can::CanBackend;
 use gustrig_rig::can::virtual_bus::{BusConfig, VirtualBus};
-use gustrig_rig::control::record::Phase;
-use gustrig_rig::control::{
-    ControlLimits, Controller, Event, OperatorCommand, SupervisorState, TICK_NS, TestPlan,
-    TickInputs, TickRecord,
-};
-use gustrig_rig::predictor::Predictor;
 use gustrig_simrig::{FaultKind, FaultSchedule, SimOptions, VirtualRig};
 use gustrig_telemetry::{LogItem, Logger, LoggerHandle, SessionInfo, SessionWriter, Topic};
 
@@ -107,7 +107,7 @@ pub fn max_rig_time_s(plan: &TestPlan) -> f64 {
 /// and the predictor start.
 fn first_condition(
     plan: &TestPlan,
-) -> Result<(&gustrig_rig::control::plan::Segment, SupportSelect), SessionError> {
+) -> Result<(&gustrig_control::plan::Segment, SupportSelect), SessionError> {
     let first = plan
         .segments
         .iter()
@@ -549,7 +549,7 @@ struct PredictorStage {
     thread: std::thread::JoinHandle<Result<(Results, Vec<StepOutcome>), SessionError>>,
 }
 
-type VerdictRx = std::sync::mpsc::Receiver<gustrig_rig::control::ClearanceVerdict>;
+type VerdictRx = std::sync::mpsc::Receiver<gustrig_control::ClearanceVerdict>;
 
 impl PredictorStage {
     fn spawn(

@@ -5,8 +5,8 @@
 use std::path::PathBuf;
 
 use gustrig_config::RigConfig;
+use gustrig_control::{ControlLimits, Event, SupervisorState, TestPlan, TickRecord};
 use gustrig_rig::can::SplitMix64;
-use gustrig_rig::control::{ControlLimits, Event, SupervisorState, TestPlan, TickRecord};
 use gustrig_session::{RunSpec, run_virtual};
 use gustrig_simrig::FaultSchedule;
 
@@ -49,7 +49,7 @@ fn limits() -> ControlLimits {
         airspeed_timeout_ticks: 20 * 256,
         stop_timeout_ticks: 512,
         stopped_speed_rev_per_s: 0.05,
-        step_revision: gustrig_rig::control::STEP_REVISION,
+        step_revision: gustrig_control::STEP_REVISION,
         send_tunnel_setpoint: true,
     }
 }

@@ -6,7 +6,7 @@
 //! the real-time runner's records look like after a 0.78 s stall.
 
 use gustrig_config::RigConfig;
-use gustrig_rig::control::{Event, TICK_NS, TestPlan, TickRecord};
+use gustrig_control::{Event, TICK_NS, TestPlan, TickRecord};
 use gustrig_session::{RunSpec, predictor_for, run_virtual};
 mod common;
 use common::{limits, root};

@@ -9,7 +9,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU8};
 
 use gustrig_config::{RigConfig, SupportSelect};
-use gustrig_rig::control::TestPlan;
+use gustrig_control::TestPlan;
 use gustrig_session::loop_clock::StallingClock;
 use gustrig_session::rt_knobs::KnobRequest;
 use gustrig_session::{RealtimeSpec, run_realtime};
@@ -148,7 +148,7 @@ fn verdicts_cross_from_the_predictor_thread_and_are_logged_at_the_tick_they_were
             vt > rec && vt - rec < 30 * 256,
             "recorded {rec}, verdict {vt}"
         );
-        let logged: gustrig_rig::control::ClearanceVerdict =
+        let logged: gustrig_control::ClearanceVerdict =
             serde_json::from_value(v.clone()).expect("a verdict");
         assert_eq!(logged, o.verdict);
     }
@@ -162,10 +162,7 @@ fn verdicts_cross_from_the_predictor_thread_and_are_logged_at_the_tick_they_were
     }
     let last = outcome.clearance.last().expect("a step");
     assert!(
-        matches!(
-            last.verdict,
-            gustrig_rig::control::ClearanceVerdict::Stop { .. }
-        ),
+        matches!(last.verdict, gustrig_control::ClearanceVerdict::Stop { .. }),
         "{:?}",
         last.verdict
     );

@@ -8,8 +8,8 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU8};
 
 use gustrig_config::{RigConfig, SupportSelect};
+use gustrig_control::{TICK_NS, TestPlan};
 use gustrig_rig::can::virtual_bus::{BusConfig, VirtualBus};
-use gustrig_rig::control::{TICK_NS, TestPlan};
 use gustrig_session::loop_clock::StallingClock;
 use gustrig_session::rt_knobs::KnobRequest;
 use gustrig_session::{RealtimeSpec, RunSpec, run_realtime, run_virtual};

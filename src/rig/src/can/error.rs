@@ -35,6 +35,7 @@ pub enum CanError {
         #[source]
         source: std::io::Error,
     },
+    #[cfg(feature = "socketcan")]
     #[error("unsupported frame: {0}")]
     UnsupportedFrame(#[from] crate::can::socketcan_backend::FrameConversionError),
     #[error("iceoryx2 bus {bus:?}: could not {op}: {detail}")]

@@ -5,8 +5,10 @@ pub mod candump;
 mod candump_backend;
 mod clock;
 mod error;
+#[cfg(feature = "ipc")]
 pub mod ipc_bus;
 mod prng;
+#[cfg(feature = "socketcan")]
 pub mod socketcan_backend;
 pub mod virtual_bus;
 

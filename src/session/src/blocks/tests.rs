@@ -1,6 +1,6 @@
 use super::*;
 
-use gustrig_rig::control::record::{Phase, SupervisorState, Trip};
+use gustrig_control::record::{Phase, SupervisorState, Trip};
 use proptest::prelude::*;
 
 fn record(tick: u64) -> TickRecord {

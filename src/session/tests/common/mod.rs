@@ -5,10 +5,10 @@
 
 use std::path::PathBuf;
 
+use gustrig_control::ControlLimits;
 use gustrig_frames::RawFrame;
 use gustrig_rig::can::virtual_bus::{VirtualBus, VirtualPort};
 use gustrig_rig::can::{BackendState, BusEvent, BusState, CanBackend, CanError, TimestampedFrame};
-use gustrig_rig::control::ControlLimits;
 use gustrig_simrig::VirtualRig;
 
 pub fn root() -> PathBuf {
@@ -30,7 +30,7 @@ pub fn limits() -> ControlLimits {
         airspeed_timeout_ticks: 30 * 256,
         stop_timeout_ticks: 512,
         stopped_speed_rev_per_s: 0.05,
-        step_revision: gustrig_rig::control::STEP_REVISION,
+        step_revision: gustrig_control::STEP_REVISION,
         send_tunnel_setpoint: true,
     }
 }

@@ -9,7 +9,7 @@ use gustrig_model::{
 };
 use serde::Serialize;
 
-use crate::control::TickRecord;
+use crate::TickRecord;
 
 /// Gust samples kept: the model's steps of 64 ticks at 2048 Hz, so that a run of missed
 /// periods that long is still fed from its start.
@@ -256,7 +256,7 @@ mod tests {
             }],
         };
         let mut p = Predictor::new(ModelParams::duke_hale(), cal, 2.0, 0.0).expect("predictor");
-        let tick_ns = crate::control::step::TICK_NS;
+        let tick_ns = crate::step::TICK_NS;
         for k in 0..3u64 {
             let t = (k * tick_ns) as f64 * 1e-9;
             let rec = TickRecord {

@@ -3,14 +3,14 @@
 //! and inside the schedule; an `Ask` holds for the operator; low damping and a missing verdict
 //! trip; a stop ends the point normally; the airspeed interlock follows what was cleared.
 
+use gustrig_control::step::CLEARANCE_VERDICT_TICKS;
+use gustrig_control::{
+    ClearanceStop, ClearanceVerdict, ControlLimits, Controller, Event, OperatorCommand, Phase,
+    SupervisorState, TestPlan, TickInputs, TickRecord, Trip,
+};
 use gustrig_frames::{
     ChannelStatus, DaqSampleA, DaqSampleB, DriveCommand, DriveFaults, DriveState, DriveStatus,
     Frame, Heartbeat, NmtState, NodeId, RawFrame, TunnelStatus,
-};
-use gustrig_rig::control::step::CLEARANCE_VERDICT_TICKS;
-use gustrig_rig::control::{
-    ClearanceStop, ClearanceVerdict, ControlLimits, Controller, Event, OperatorCommand, Phase,
-    SupervisorState, TestPlan, TickInputs, TickRecord, Trip,
 };
 
 /// Counts allocations made on the measuring thread while it is inside the step.
@@ -74,7 +74,7 @@ fn limits() -> ControlLimits {
         airspeed_timeout_ticks: 2560,
         stop_timeout_ticks: 512,
         stopped_speed_rev_per_s: 0.05,
-        step_revision: gustrig_rig::control::STEP_REVISION,
+        step_revision: gustrig_control::STEP_REVISION,
         send_tunnel_setpoint: true,
     }
 }

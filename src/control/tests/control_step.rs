@@ -4,12 +4,12 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use gustrig_control::{
+    ControlLimits, Controller, OperatorCommand, SupervisorState, TestPlan, TickInputs, Trip,
+};
 use gustrig_frames::{
     ChannelStatus, DaqSampleA, DaqSampleB, DriveCommand, DriveFaults, DriveState, DriveStatus,
     Frame, Heartbeat, NmtState, NodeId, RawFrame, TunnelStatus,
-};
-use gustrig_rig::control::{
-    ControlLimits, Controller, OperatorCommand, SupervisorState, TestPlan, TickInputs, Trip,
 };
 
 struct Counting;
@@ -62,7 +62,7 @@ fn limits() -> ControlLimits {
         airspeed_timeout_ticks: 2560,
         stop_timeout_ticks: 512,
         stopped_speed_rev_per_s: 0.05,
-        step_revision: gustrig_rig::control::STEP_REVISION,
+        step_revision: gustrig_control::STEP_REVISION,
         send_tunnel_setpoint: false,
     }
 }
@@ -327,9 +327,9 @@ fn drive_silence_trips_on_heartbeat_or_ack() {
 fn counted_step(
     c: &mut Controller,
     frames: &[RawFrame],
-    bus_events: &[gustrig_rig::can::BusEvent],
+    bus_events: &[gustrig_frames::BusEvent],
     operator: OperatorCommand,
-) -> (gustrig_rig::control::TickOutputs, usize) {
+) -> (gustrig_control::TickOutputs, usize) {
     let before = ALLOCS.load(Ordering::SeqCst);
     COUNT_HERE.with(|c| c.set(true));
     let out = c.step(&TickInputs {
@@ -402,7 +402,7 @@ record_s = 30.0
 
 #[test]
 fn no_path_of_the_step_allocates() {
-    use gustrig_rig::can::BusEvent;
+    use gustrig_frames::BusEvent;
     let plan = TestPlan::from_toml_str(BUSY_PLAN, "busy.toml").expect("plan");
     let mut c = Controller::new(&plan, limits());
     let mut n = nodes();

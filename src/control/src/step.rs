@@ -9,7 +9,7 @@ use gustrig_frames::{
 use super::clearance::{ClearanceStop, ClearanceVerdict};
 use super::plan::{Excitation, Segment, TestPlan};
 use super::record::{Event, N_CHANNELS, Phase, PreArmFailure, SupervisorState, TickRecord, Trip};
-use crate::can::BusEvent;
+use gustrig_frames::BusEvent;
 
 pub const TICK_NS: u64 = timing::SYNC_PERIOD_NS;
 const TICK_HZ: f64 = 256.0;
