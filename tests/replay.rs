@@ -107,6 +107,8 @@ fn rewrite(
     let s = gustrig_session::read_session(src).expect("read session");
     let mut info = SessionInfo {
         entries: s.metadata.clone(),
+        // Copied messages keep their log times.
+        log_time_origin_unix_ns: None,
     };
     meta(&mut info.entries);
     let mut w = SessionWriter::create_per_tick(dst, &info).expect("create");
@@ -115,8 +117,13 @@ fn rewrite(
             .expect("attach");
     }
     let mut all: Vec<(u64, Topic, Vec<u8>)> = Vec::new();
-    for topic in Topic::ALL {
+    for topic in Topic::SOURCES {
         for (t, d) in s.topic(topic.name()) {
+            if topic == Topic::Signals {
+                // Protobuf, for viewing only: copied as it is.
+                all.push((*t, topic, d.clone()));
+                continue;
+            }
             let mut v: serde_json::Value = serde_json::from_slice(d).expect("JSON message");
             let data = if edit(topic.name(), &mut v) {
                 serde_json::to_vec(&v).expect("serialise")
@@ -298,6 +305,8 @@ fn a_damaged_block_is_bad_input_naming_topic_time_and_column() {
             &bad,
             &SessionInfo {
                 entries: s.metadata.clone(),
+                // Copied messages keep their log times.
+                log_time_origin_unix_ns: None,
             },
         )
         .expect("create");
@@ -305,7 +314,7 @@ fn a_damaged_block_is_bad_input_naming_topic_time_and_column() {
             w.attach(n, "application/octet-stream", d).expect("attach");
         }
         let mut damaged_at = None;
-        for topic in Topic::ALL {
+        for topic in Topic::SOURCES {
             for (i, (t, d)) in s.topic(topic.name()).iter().enumerate() {
                 let mut d = d.clone();
                 if topic == Topic::Tick && i == 2 {
@@ -368,12 +377,14 @@ fn a_session_without_predictions_does_not_verify() {
     let _ = std::fs::remove_file(&stripped);
     let info = gustrig_telemetry::SessionInfo {
         entries: s.metadata.clone(),
+        // Copied messages keep their log times.
+        log_time_origin_unix_ns: None,
     };
     let mut w = gustrig_telemetry::SessionWriter::create_per_tick(&stripped, &info).expect("w");
     for (n, d) in &s.attachments {
         w.attach(n, "application/octet-stream", d).expect("attach");
     }
-    for topic in gustrig_telemetry::Topic::ALL {
+    for topic in gustrig_telemetry::Topic::SOURCES {
         if topic == gustrig_telemetry::Topic::Prediction {
             continue;
         }

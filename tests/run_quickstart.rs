@@ -19,6 +19,8 @@ fn quickstart_completes_and_logs_every_channel() {
         out.to_str().expect("utf8"),
         "--report",
         report.to_str().expect("utf8"),
+        "--start-time",
+        "2026-12-21T15:00:00+01:00",
     ]);
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
@@ -46,7 +48,10 @@ fn quickstart_completes_and_logs_every_channel() {
             .unwrap_or_else(|| panic!("no {topic}: {v}"))
     };
     let v = info(&out);
-    assert_eq!(v["metadata"]["session_schema_version"], "3");
+    assert_eq!(v["metadata"]["session_schema_version"], "4");
+    // Log times on the Unix epoch from the start given (14:00 UTC), tick-exact after it.
+    const ORIGIN: u64 = 1_797_861_600_000_000_000;
+    assert_eq!(v["metadata"]["log_time_origin_unix_ns"], ORIGIN.to_string());
     assert_eq!(v["metadata"]["session_layout"], "blocks");
     let att: Vec<&str> = v["attachments"]
         .as_array()
@@ -84,6 +89,37 @@ fn quickstart_completes_and_logs_every_channel() {
         times.windows(2).all(|w| w[1] - w[0] == 3_906_250),
         "ticks are contiguous at 3.906 ms"
     );
+    assert_eq!(times[0], ORIGIN, "tick 0 is logged at the session's start");
+    // Every event at its tick's time, and again on /controller/log as foxglove.Log.
+    let events = s.topic("/controller/events");
+    for (t, d) in events {
+        let e: serde_json::Value = serde_json::from_slice(d).expect("event json");
+        let tick = e["tick"].as_u64().expect("tick");
+        assert_eq!(*t, ORIGIN + tick * 3_906_250, "{e}");
+    }
+    let logs = s.topic("/controller/log");
+    assert_eq!(logs.len(), events.len());
+    for ((t, d), (te, e)) in logs.iter().zip(events) {
+        let l: serde_json::Value = serde_json::from_slice(d).expect("log json");
+        assert_eq!(t, te);
+        assert_eq!(
+            l["timestamp"]["sec"].as_u64().expect("sec") * 1_000_000_000
+                + l["timestamp"]["nsec"].as_u64().expect("nsec"),
+            *t
+        );
+        assert!(
+            (1..=5).contains(&l["level"].as_u64().expect("level")),
+            "{l}"
+        );
+        let tick = serde_json::from_slice::<serde_json::Value>(e).expect("e")["tick"].clone();
+        assert!(
+            l["message"]
+                .as_str()
+                .expect("message")
+                .starts_with(&format!("tick {tick}: ")),
+            "{l}"
+        );
+    }
 
     // In the file: a protobuf block per second on each tick-rate topic, aligned to seconds.
     for topic in [
@@ -142,6 +178,12 @@ fn quickstart_completes_and_logs_every_channel() {
     let span = tick_ch["last_log_time_ns"].as_u64().expect("t")
         - tick_ch["first_log_time_ns"].as_u64().expect("t");
     assert_eq!(span, (ticks - 1) * 3_906_250);
+    assert_eq!(tick_ch["first_log_time_ns"].as_u64(), Some(ORIGIN));
+    assert_eq!(
+        channel(&f, "/controller/log")["messages"],
+        channel(&v, "/controller/log")["messages"],
+        "unpack derives the log again, once"
+    );
     let o = gustrig(&["replay", flat.to_str().expect("utf8"), "--verify"]);
     let said = String::from_utf8_lossy(&o.stdout);
     assert!(
@@ -150,6 +192,53 @@ fn quickstart_completes_and_logs_every_channel() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(said.contains("predictions identical to the log"), "{said}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_session_without_a_start_time_starts_at_the_wall_clock() {
+    let dir = std::env::temp_dir().join(format!("gustrig-wall-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("tmp");
+    let out = dir.join("w.mcap");
+    let now = || {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .expect("after 1970")
+            .as_nanos() as u64
+    };
+    let before = now();
+    let o = gustrig(&[
+        "run",
+        "--plan",
+        "rig-config/plans/quickstart.toml",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    let after = now();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = gustrig_telemetry::read_summary(&out).expect("summary");
+    let origin: u64 = s.metadata["log_time_origin_unix_ns"]
+        .parse()
+        .expect("an integer");
+    assert!(
+        (before..=after).contains(&origin),
+        "{before} <= {origin} <= {after}"
+    );
+    for bad in ["yesterday", "2026-02-30T00:00:00Z", "2026-12-21T14:00:00"] {
+        let o = gustrig(&[
+            "run",
+            "--plan",
+            "rig-config/plans/quickstart.toml",
+            "--out",
+            dir.join("x.mcap").to_str().expect("utf8"),
+            "--start-time",
+            bad,
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("RFC 3339"), "{err}");
+        assert!(!dir.join("x.mcap").exists());
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -211,14 +211,14 @@ fn replay_of_the_fixture_resimulates_the_controller() {
         out.contains("644 TickRecords and 644 predictions identical"),
         "{out}"
     );
-    // ... and it is a schema-v3 file: the v1 per-frame messages packed into blocks, every
+    // ... and it is a file of this build's schema (v4): the v1 per-frame messages packed into blocks, every
     // frame kept.
     let info: serde_json::Value = serde_json::from_str(&must_succeed(
         &gustrig(&["mcap", "info", s(&new), "--json"]),
         "mcap info",
     ))
     .expect("info json");
-    assert_eq!(info["metadata"]["session_schema_version"], "3", "{info}");
+    assert_eq!(info["metadata"]["session_schema_version"], "4", "{info}");
     let topic = |t: &str| {
         info["channels"]
             .as_array()

@@ -59,6 +59,7 @@ fn run(tag: &str, plan_text: &str, faults: &str, rearm_after_s: Option<f64>) -> 
             plan_text: plan_text.as_bytes().to_vec(),
             rearm_after_s,
             stop: None,
+            start_time_unix_ns: None,
         },
         Some(&mut obs),
     )
@@ -106,6 +107,7 @@ fn tick_at(s: f64) -> u64 {
 /// Ticks at which the controller sent EMERGENCY_STOP (0x001), with the reason byte.
 fn estops(session: &Path) -> Vec<(u64, u8)> {
     let s = gustrig_session::read_session(session).expect("session reads");
+    let origin = gustrig_telemetry::log_time_origin_of(&s.metadata);
     let mut out = Vec::new();
     for (t, data) in s.topic("/can/tx") {
         let v: serde_json::Value = serde_json::from_slice(data).expect("tx json");
@@ -113,7 +115,7 @@ fn estops(session: &Path) -> Vec<(u64, u8)> {
             if f["id"] == 1 {
                 let hex = f["data"].as_str().expect("hex");
                 let reason = u8::from_str_radix(&hex[2..4], 16).expect("reason byte");
-                out.push((t / gustrig_control::TICK_NS, reason));
+                out.push(((t - origin) / gustrig_control::TICK_NS, reason));
             }
         }
     }

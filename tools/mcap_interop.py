@@ -7,7 +7,8 @@ linearly from the first byte, CRCs validated both ways), and compares what it fi
 encoding), message counts and time ranges per topic, attachments (with their media types)
 and metadata, and that the header's library names gustrig. Also checks
 that every schema is non-empty and every jsonschema-encoded schema parses as a JSON object,
-and decodes every protobuf message with the `protobuf` package from the schema's own
+validates every JSON message against its channel's schema (`jsonschema`; every schema names
+its required fields; one `foxglove.Log` line per event), and decodes every protobuf message with the `protobuf` package from the schema's own
 FileDescriptorSet (as Foxglove does): schema-v3 blocks must tile the ticks without gap or
 overlap, each with a per-tick column of `count` values. Exits 1 naming every mismatch, 2 on
 usage errors.
@@ -59,7 +60,7 @@ def check_blocks(path):
                     problems.append(f"{channel.topic}: schema {schema.name!r} unusable: {e}")
                     classes[schema.id] = None
             cls = classes[schema.id]
-            if cls is None:
+            if cls is None or schema.name != "gustrig.Block":
                 continue
             try:
                 b = cls.FromString(message.data)
@@ -90,6 +91,136 @@ def check_blocks(path):
                 problems.append(f"{topic}: block at tick {a} ({n} ticks) is followed by one at {b}")
         ticks[topic] = sum(n for _, n in s)
     return ticks, problems
+
+
+def check_json_messages(path):
+    """Validates every JSON message against the JSON schema its channel carries (as a
+    Foxglove user's tooling would); every schema must name its required fields. Returns
+    (messages validated per topic, problems)."""
+    import jsonschema
+
+    problems, validators, counts = [], {}, Counter()
+    with open(path, "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            if channel.message_encoding != "json":
+                continue
+            if schema.id not in validators:
+                try:
+                    parsed = json.loads(schema.data)
+                    jsonschema.Draft202012Validator.check_schema(parsed)
+                    validators[schema.id] = jsonschema.Draft202012Validator(parsed)
+                    if not parsed.get("required"):
+                        problems.append(f"{channel.topic}: schema {schema.name!r} names no required fields")
+                except Exception as e:
+                    problems.append(f"{channel.topic}: schema {schema.name!r} unusable: {e}")
+                    validators[schema.id] = None
+            v = validators[schema.id]
+            if v is None:
+                continue
+            try:
+                doc = json.loads(message.data)
+            except ValueError as e:
+                problems.append(f"{channel.topic} at {message.log_time}: not JSON: {e}")
+                continue
+            errors = list(v.iter_errors(doc))
+            if errors and len([p for p in problems if p.startswith(channel.topic)]) < 5:
+                problems.append(f"{channel.topic} at {message.log_time}: {errors[0].message}")
+            counts[channel.topic] += 1
+    return counts, problems
+
+
+def check_signals(path, metadata):
+    """Decodes `/controller/signals` with its own descriptor and resolves the message paths a
+    Foxglove user plots, `/controller/signals.CHANNEL.measured` and `.predicted` for every
+    channel the session names. Returns (messages, paths resolved, problems)."""
+    problems, cls, n = [], None, 0
+    channels = [c for c in metadata.get("signal_channels", "").split(",") if c]
+    seen = {}
+    with open(path, "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages(
+            topics=["/controller/signals"], log_time_order=False
+        ):
+            if cls is None:
+                if schema.encoding != "protobuf" or schema.name != "gustrig.Signals":
+                    return 0, 0, [f"/controller/signals: schema {schema.name!r} ({schema.encoding})"]
+                cls = protobuf_class(schema)
+                for ch in channels:
+                    if ch not in cls.DESCRIPTOR.fields_by_name:
+                        problems.append(f"/controller/signals.{ch}: not a field of the schema")
+            m = cls.FromString(message.data)
+            n += 1
+            for ch in channels:
+                if ch not in cls.DESCRIPTOR.fields_by_name or not m.HasField(ch):
+                    continue
+                v = getattr(m, ch)
+                for leaf in ("measured", "predicted", "residual"):
+                    if v.HasField(leaf):
+                        seen[f"{ch}.{leaf}"] = True
+    if metadata.get("session_schema_version", "0") >= "4" and n == 0 and channels:
+        problems.append("/controller/signals: no message")
+    want = [f"{c}.{leaf}" for c in channels for leaf in ("measured", "predicted")]
+    for p in want:
+        if n and p not in seen:
+            problems.append(f"message path /controller/signals.{p} never resolves to a value")
+    return n, len([p for p in want if p in seen]), problems
+
+
+def layout_paths(layout_file):
+    """Every topic and message path a Foxglove layout reads: (panel, topic, fields)."""
+    doc = json.loads(Path(layout_file).read_text())
+    out = []
+    for panel, cfg in doc.get("configById", {}).items():
+        values = [p["value"] for p in cfg.get("paths", []) if "value" in p]
+        values += [cfg[k] for k in ("topicToRender", "topicPath") if cfg.get(k)]
+        for v in values:
+            topic, _, rest = v.partition(".")
+            out.append((panel, topic, [f for f in rest.split(".") if f]))
+    return out
+
+
+def check_layout(path, layout_file):
+    """Each of the layout's paths names a topic of the session and resolves to a value in at
+    least one of its messages. Returns (paths checked, problems)."""
+    wanted = layout_paths(layout_file)
+    topics = {t for _, t, _ in wanted}
+    found, classes, present = set(), {}, set()
+    with open(path, "rb") as f:
+        for schema, channel, message in make_reader(f).iter_messages(
+            topics=sorted(topics), log_time_order=False
+        ):
+            found.add(channel.topic)
+            if channel.message_encoding == "protobuf":
+                if schema.id not in classes:
+                    classes[schema.id] = protobuf_class(schema)
+                m = classes[schema.id].FromString(message.data)
+            else:
+                m = json.loads(message.data)
+            for i, (_, topic, fields) in enumerate(wanted):
+                if topic != channel.topic or i in present:
+                    continue
+                v, ok = m, True
+                for name in fields:
+                    if isinstance(v, dict):
+                        ok = name in v
+                        v = v.get(name)
+                    elif hasattr(v, "DESCRIPTOR") and name in v.DESCRIPTOR.fields_by_name:
+                        fd = v.DESCRIPTOR.fields_by_name[name]
+                        ok = v.HasField(name) if fd.has_presence else True
+                        v = getattr(v, name)
+                    else:
+                        ok = False
+                    if not ok:
+                        break
+                if ok:
+                    present.add(i)
+    problems = []
+    for i, (panel, topic, fields) in enumerate(wanted):
+        shown = topic + "".join("." + f for f in fields)
+        if topic not in found:
+            problems.append(f"layout {panel}: {shown}: the session has no message on {topic}")
+        elif i not in present:
+            problems.append(f"layout {panel}: {shown} resolves in no message")
+    return len(wanted), problems
 
 
 def python_view(path):
@@ -229,6 +360,7 @@ def main():
     ap.add_argument("session", type=Path)
     ap.add_argument("--gustrig", type=Path, default=ROOT / "target" / "release" / "gustrig")
     ap.add_argument("--info-of", type=Path, help="compare with gustrig's view of this file")
+    ap.add_argument("--layout", type=Path, help="also resolve every path of this Foxglove layout")
     a = ap.parse_args()
     if not a.session.is_file():
         ap.error(f"{a.session}: no such file")
@@ -244,6 +376,24 @@ def main():
         except ImportError:
             more = ["the Python `protobuf` package is missing: python3 -m pip install protobuf"]
         problems += more
+        try:
+            validated, more = check_json_messages(a.session)
+        except ImportError:
+            validated, more = {}, ["the Python `jsonschema` package is missing: python3 -m pip install jsonschema"]
+        problems += more
+        try:
+            n_signals, n_paths, more = check_signals(a.session, py["metadata"])
+        except ImportError:
+            n_signals, n_paths, more = 0, 0, ["the Python `protobuf` package is missing"]
+        problems += more
+        n_layout = 0
+        if a.layout is not None:
+            n_layout, more = check_layout(a.session, a.layout)
+            problems += more
+        if py["channels"].get("/controller/events", {}).get("messages", 0) != py["channels"].get(
+            "/controller/log", {}
+        ).get("messages", 0):
+            problems.append("/controller/log does not carry one foxglove.Log line per event")
         tick_counts = set(blocks.values())
         if len(tick_counts) > 1:
             problems.append(f"block topics cover different numbers of ticks: {blocks}")
@@ -257,6 +407,17 @@ def main():
         f"{py['messages']} messages, {len(py['attachments'])} attachments and "
         f"{len(py['metadata'])} metadata entries agree with gustrig mcap info"
     )
+    print(
+        f"  {sum(validated.values())} JSON messages on {len(validated)} topics valid against "
+        "their channels' schemas"
+    )
+    if n_layout:
+        print(f"  layout {a.layout.name}: all {n_layout} topics and message paths resolve")
+    if n_signals:
+        print(
+            f"  /controller/signals: {n_signals} messages decode; {n_paths} message paths "
+            "(CHANNEL.measured, CHANNEL.predicted) resolve"
+        )
     for topic, n in sorted(blocks.items()):
         print(f"  {topic}: protobuf blocks decode with the protobuf package, {n} ticks without gaps")
     return 0

@@ -22,6 +22,7 @@ mod run;
 mod signals;
 mod sim_rig;
 mod simulate;
+mod start_time;
 mod study;
 
 use clap::{Parser, Subcommand};

@@ -44,7 +44,8 @@ fn unpack(file: &Path, out: &Path, force: bool) -> CmdResult {
     }
     // One time-ordered stream, as a run would have logged it per tick.
     let mut all: Vec<(u64, Topic, &[u8])> = Vec::new();
-    for t in Topic::ALL {
+    // The writer derives `/controller/log` from the events again (older sessions have none).
+    for t in Topic::SOURCES {
         all.extend(
             s.topic(t.name())
                 .iter()
@@ -64,6 +65,10 @@ fn unpack(file: &Path, out: &Path, force: bool) -> CmdResult {
     Ok(())
 }
 
+fn origin_of(s: &gustrig_telemetry::SessionSummary) -> u64 {
+    gustrig_telemetry::log_time_origin_of(&s.metadata)
+}
+
 pub fn run(c: McapCommand) -> CmdResult {
     match c {
         McapCommand::Unpack { file, out, force } => unpack(&file, &out, force),
@@ -80,12 +85,26 @@ pub fn run(c: McapCommand) -> CmdResult {
                 return Ok(());
             }
             println!("{}: {} messages", file.display(), s.messages);
+            if s.metadata
+                .contains_key(gustrig_telemetry::LOG_TIME_ORIGIN_KEY)
+            {
+                println!(
+                    "session start: {} (log times are ns since the Unix epoch; start_s and \
+                     end_s below are seconds into the session)",
+                    crate::start_time::format_rfc3339(origin_of(&s))
+                );
+            }
             println!(
                 "{:<28} {:<22} {:>9} {:>12} {:>12}",
                 "topic", "schema", "messages", "start_s", "end_s"
             );
-            let secs =
-                |t: Option<u64>| t.map_or("-".to_string(), |t| format!("{:.3}", t as f64 * 1e-9));
+            // Seconds into the session: from v4 log times are on the Unix epoch.
+            let origin = gustrig_telemetry::log_time_origin_of(&s.metadata);
+            let secs = |t: Option<u64>| {
+                t.map_or("-".to_string(), |t| {
+                    format!("{:.3}", t.saturating_sub(origin) as f64 * 1e-9)
+                })
+            };
             for c in &s.channels {
                 println!(
                     "{:<28} {:<22} {:>9} {:>12} {:>12}",

@@ -39,13 +39,14 @@ pub(crate) fn frames_of(
     name: &str,
 ) -> Result<BTreeMap<u64, Vec<(u64, RawFrame)>>, Failure> {
     let mut by_tick: BTreeMap<u64, Vec<(u64, RawFrame)>> = BTreeMap::new();
+    let origin = gustrig_telemetry::log_time_origin_of(&s.metadata);
     for (t, data) in s.topic(topic.name()) {
         let frames = decode_can(data)
             .map_err(|e| bad_input(anyhow!("{name}: {} at {t} ns: {e}", topic.name())))?;
         // Logged at the tick that took them (v2), or at arrival (v1): a frame delivered at
         // time t was drained by the first tick at or after t.
         by_tick
-            .entry(t.div_ceil(TICK_NS))
+            .entry(t.saturating_sub(origin).div_ceil(TICK_NS))
             .or_default()
             .extend(frames);
     }

@@ -67,7 +67,7 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         }
         crate::outputs::guard("--out", out, &inputs, a.force)?;
     }
-    let s = gustrig_session::read_session(&a.session).map_err(bad_input)?;
+    let s = gustrig_session::read_session_records(&a.session).map_err(bad_input)?;
     let name = a.session.display().to_string();
     let inputs = StepInputs::read(&s, &name)?;
     let plan = &inputs.plan;
@@ -121,9 +121,14 @@ pub fn run(a: ReplayArgs) -> CmdResult {
     let predictor = gustrig_session::predictor_for(&cfg, plan).map_err(bad_input)?;
     let writer = match &a.out {
         Some(p) => {
-            let mut info = SessionInfo::default();
+            // The replayed session starts when the recorded one did (log times stay
+            // comparable); before v4 log time was session time.
+            let origin = gustrig_telemetry::log_time_origin_of(&s.metadata);
+            let mut info = SessionInfo::starting_at(origin);
             info.entries.extend(s.metadata.clone());
             info.entries.insert("replayed_from".into(), name.clone());
+            let (k, v) = gustrig_session::blocks::signal_channels_entry();
+            info.entries.insert(k, v);
             // The predictions in the new file are this build's.
             info.entries.insert(
                 gustrig_session::MODEL_NUMERICS_KEY.into(),
@@ -144,7 +149,8 @@ pub fn run(a: ReplayArgs) -> CmdResult {
             // are packed with the replayed records, in this build's schema.
             for topic in [Topic::Event, Topic::PointResult] {
                 for (t, d) in s.topic(topic.name()) {
-                    w.write(topic, *t, d).map_err(runtime)?;
+                    w.write(topic, t.saturating_sub(origin), d)
+                        .map_err(runtime)?;
                 }
             }
             Some(w)

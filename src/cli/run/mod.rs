@@ -63,6 +63,11 @@ pub struct RunArgs {
     /// (retrying every second for 10 s while the pre-arm checks refuse).
     #[arg(long, value_name = "S")]
     pub rearm_after_s: Option<f64>,
+    /// Virtual clock: the session's start on the Unix epoch, RFC 3339 (2026-12-21T14:00:00Z)
+    /// or Unix seconds; log times are it plus tick time. Default: now. The real clock logs
+    /// the wall clock's time always.
+    #[arg(long, value_name = "TIME", value_parser = crate::start_time::parse)]
+    pub start_time: Option<u64>,
     /// Real clock: after a trip latches, wait this long for a re-arm (Enter, or `gustrig
     /// monitor --send rearm`) before the run ends; 0 ends the run at the latch.
     #[arg(long, value_name = "S", default_value_t = 0.0)]
@@ -70,6 +75,11 @@ pub struct RunArgs {
 }
 
 pub fn run(a: RunArgs) -> CmdResult {
+    if a.clock == ClockArg::Real && a.start_time.is_some() {
+        return Err(bad_input(anyhow::anyhow!(
+            "--start-time is for the virtual clock; a real-clock session starts when it runs"
+        )));
+    }
     let mut inputs = vec![("--plan", a.plan.as_path()), ("--rig", a.rig.as_path())];
     if let Some(f) = &a.faults {
         inputs.push(("--faults", f.as_path()));
@@ -132,6 +142,7 @@ pub fn run(a: RunArgs) -> CmdResult {
         plan_text: read_text(&a.plan),
         rearm_after_s: a.rearm_after_s,
         stop: Some(&stop),
+        start_time_unix_ns: a.start_time,
     };
     // Points done and rig seconds on a terminal: an hour's plan takes half a minute here.
     let rig_s = plan.nominal_duration_s().ceil().max(1.0) as usize;

@@ -9,9 +9,10 @@
 //! session and one MCAP chunk (the writer flushes after each prediction block).
 
 use gustrig_control::predictor::{PREDICTED_CHANNELS, Prediction};
-use gustrig_control::record::N_CHANNELS;
+use gustrig_control::record::{CHANNELS, N_CHANNELS};
 use gustrig_control::{TICK_NS, TickRecord};
 use gustrig_frames::RawFrame;
+use gustrig_telemetry::signals::{self, ChannelSample, Signals};
 use gustrig_telemetry::{Block, BlockError, Column, Topic, can_frames_json};
 
 use crate::prediction_record::{v3_count, v3_prediction_json, v3_value};
@@ -25,23 +26,33 @@ pub type TickFrames = (u64, Vec<(u64, RawFrame)>);
 /// One block message: topic, log time (the block's last tick), payload.
 pub type BlockMessage = (Topic, u64, Vec<u8>);
 
-/// Accumulates ticks and emits their blocks every 256 ticks (and at `finish`). Owned by the
-/// thread that sees each tick's record, frames and prediction together (the predictor's).
+/// Accumulates ticks and emits their blocks every 256 ticks (and at `finish`), and each
+/// tick's `/controller/signals` message as it comes. Owned by the thread that sees each
+/// tick's record, frames and prediction together (the predictor's).
 #[derive(Debug, Default)]
 pub struct Packer {
     recs: Vec<TickRecord>,
     rx: Vec<(u32, u64, RawFrame)>,
     tx: Vec<(u32, u64, RawFrame)>,
     preds: Vec<Option<Prediction>>,
+    /// The last tick's time on the loop clock, when the runner has one (the real clock):
+    /// the blocks are logged at it instead of the last tick's nominal time.
+    stamp_ns: Option<u64>,
 }
 
 impl Packer {
+    /// The loop clock's time of the tick pushed next (its SYNC time).
+    pub fn stamp(&mut self, now_ns: u64) {
+        self.stamp_ns = Some(now_ns);
+    }
+
     pub fn new() -> Self {
         Self {
             recs: Vec::with_capacity(BLOCK_TICKS as usize),
             rx: Vec::with_capacity(4 * BLOCK_TICKS as usize),
             tx: Vec::with_capacity(2 * BLOCK_TICKS as usize),
             preds: Vec::with_capacity(BLOCK_TICKS as usize),
+            stamp_ns: None,
         }
     }
 
@@ -62,6 +73,8 @@ impl Packer {
         {
             self.finish(out);
         }
+        let stamp = self.stamp_ns.unwrap_or(rec.time_ns);
+        out.push((Topic::Signals, stamp, signals_message(rec, pred)));
         let i = self.recs.len() as u32;
         self.recs.push(*rec);
         self.rx.extend(rx.into_iter().map(|(t, f)| (i, t, *f)));
@@ -77,7 +90,7 @@ impl Packer {
         let (Some(first), Some(last)) = (self.recs.first(), self.recs.last()) else {
             return;
         };
-        let (first_tick, t) = (first.tick, last.time_ns);
+        let (first_tick, t) = (first.tick, self.stamp_ns.unwrap_or(last.time_ns));
         let n = self.recs.len() as u32;
         out.push((
             Topic::CanRx,
@@ -100,6 +113,71 @@ impl Packer {
         self.tx.clear();
         self.preds.clear();
     }
+}
+
+/// The metadata entry naming `/controller/signals`' channels (every runner and replay
+/// writes it, so the topic's descriptor matches what [`Packer`] encodes).
+pub fn signal_channels_entry() -> (String, String) {
+    (
+        gustrig_telemetry::schema::SIGNAL_CHANNELS_KEY.to_string(),
+        CHANNELS.join(","),
+    )
+}
+
+/// One tick's `gustrig.Signals`: every channel by name with its prediction and residual
+/// (the gust channel's prediction is the angle the predictor was fed), absent values absent.
+fn signals_message(rec: &TickRecord, pred: Option<&Prediction>) -> Vec<u8> {
+    let mut channels = [ChannelSample::default(); N_CHANNELS];
+    for (i, c) in channels.iter_mut().enumerate() {
+        let sampled = rec.sample_age_ticks[i] != u32::MAX;
+        c.measured = sampled.then_some(rec.values[i]);
+        c.age_ticks = sampled.then_some(rec.sample_age_ticks[i]);
+        c.predicted = pred.and_then(|p| {
+            if i < PREDICTED_CHANNELS {
+                Some(p.predicted[i])
+            } else if CHANNELS[i] == "gust_angle_rad" {
+                Some(p.gust_angle_rad)
+            } else {
+                None
+            }
+        });
+        c.residual = match (c.measured, c.predicted) {
+            (Some(m), Some(p)) => Some(m - p),
+            _ => None,
+        };
+        c.saturated = rec.saturated_mask & (1 << i) != 0;
+        c.fault = rec.fault_mask & (1 << i) != 0;
+    }
+    let word = |v: serde_json::Result<String>| v.unwrap_or_default().trim_matches('"').to_string();
+    let (state, phase) = (
+        word(serde_json::to_string(&rec.state)),
+        word(serde_json::to_string(&rec.phase)),
+    );
+    let trip = rec.trip.map(|t| t.describe());
+    let mut out = Vec::with_capacity(320);
+    signals::encode(
+        &Signals {
+            tick: rec.tick,
+            state: &state,
+            phase: &phase,
+            segment: rec.segment,
+            recording: rec.recording,
+            trip: trip.as_deref(),
+            channels: &channels,
+            airspeed_mps: rec.airspeed_mps,
+            target_airspeed_mps: rec.target_airspeed_mps,
+            drive_speed_rev_per_s: rec.drive_speed_rev_per_s,
+            cylinder_angle_rad: rec.cylinder_angle_rad,
+            gust_frequency_hz: rec.gust_frequency_hz,
+            drive_state: rec.drive_state,
+            cmd_enable: rec.cmd_enable,
+            cmd_quick_stop: rec.cmd_quick_stop,
+            cmd_speed_rev_per_s: rec.cmd_speed_rev_per_s,
+            prediction_late: pred.map(|p| p.late),
+        },
+        &mut out,
+    );
+    out
 }
 
 fn tick_block(recs: &[TickRecord]) -> Block {

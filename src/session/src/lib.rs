@@ -19,6 +19,7 @@ pub mod rt_knobs;
 pub mod session_file;
 mod shell;
 pub mod virtual_runner;
+pub mod wall_clock;
 
 pub use error::SessionError;
 
@@ -33,7 +34,8 @@ pub const PREDICTOR_TIME_SYNC: &str = "sync_tx";
 pub use realtime_runner::{Lateness, RealtimeSpec, run_realtime};
 pub use results::{PointResult, Results};
 pub use session_file::{
-    ReadError, SessionItem, Unpacker, read_session, unpack_session, visit_session_items,
+    ReadError, SessionItem, Unpacker, read_session, read_session_records, unpack_session,
+    visit_session_items,
 };
 pub use virtual_runner::{
     Outcome, RunSpec, TickObserver, max_rig_time_s, predictor_for, run_virtual,

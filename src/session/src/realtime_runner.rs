@@ -163,7 +163,11 @@ pub fn run_realtime(
         .clock
         .unwrap_or_else(|| Box::new(crate::loop_clock::MonotonicLoopClock::new()));
     listen_before_talk(backend, clock.as_mut(), &spec.backend_name)?;
-    let mut info = SessionInfo::default();
+    // Log times are the loop clock's (each tick's SYNC time, so missed periods show as
+    // gaps) on the Unix epoch: the clock's zero read on the wall clock now. The candump
+    // capture stamps with the same origin, so the two line up.
+    let origin_unix_ns = crate::wall_clock::unix_now_ns().saturating_sub(clock.now_ns());
+    let mut info = SessionInfo::starting_at(origin_unix_ns);
     for (k, v) in [
         ("gustrig_version", env!("CARGO_PKG_VERSION").to_string()),
         ("git_hash", crate::GIT_HASH.to_string()),
@@ -193,12 +197,15 @@ pub fn run_realtime(
     for (k, v) in &spec.metadata {
         info.entries.insert(k.clone(), v.clone());
     }
+    let (k, v) = crate::blocks::signal_channels_entry();
+    info.entries.insert(k, v);
     let (shell, feed) = Shell::start(ShellSpec {
         writer: SessionWriter::create(spec.out, &info)?,
         log_capacity: 1 << 14,
         live_name: spec.live_name.clone(),
         candump: spec.candump.clone(),
         iface: spec.backend_name.clone(),
+        origin_unix_ns,
         operator: operator_cmd.clone(),
     })?;
     let h = feed.log.clone();
@@ -239,7 +246,7 @@ pub fn run_realtime(
             let mut last_time_ns = 0;
             for item in prx {
                 let rec = item.rec;
-                last_time_ns = rec.time_ns;
+                last_time_ns = item.now_ns;
                 let events = log_batch(&item);
                 if !events.is_empty() {
                     feed.log.try_log(LogItem::Batch(events));
@@ -265,7 +272,7 @@ pub fn run_realtime(
                             );
                             feed.log.try_log(LogItem::Message {
                                 topic: Topic::Event,
-                                log_time_ns: rec.time_ns,
+                                log_time_ns: item.now_ns,
                                 data: crate::event_log::predictor_error_json(rec.tick, &text),
                             });
                             feed.event(ShellEvent {
@@ -291,7 +298,7 @@ pub fn run_realtime(
                     });
                 }
                 while let Ok((tick, o)) = orx.try_recv() {
-                    log_clearance_step(&feed, tick, rec.time_ns, &o);
+                    log_clearance_step(&feed, tick, item.now_ns, &o);
                     tracker.on_clearance(&o);
                     steps.push(o);
                 }
@@ -310,6 +317,7 @@ pub fn run_realtime(
                     .iter()
                     .filter_map(|(t, f)| f.as_ref().map(|f| (*t - *t % 1000, f)));
                 let tx = item.tx.iter().flatten().map(|f| (item.now_ns, f));
+                packer.stamp(item.now_ns);
                 packer.push(&rec, rx, tx, pred.as_ref(), &mut blocks);
                 if !blocks.is_empty() {
                     feed.log
@@ -329,7 +337,7 @@ pub fn run_realtime(
                     {
                         feed.log.try_log(LogItem::Message {
                             topic: Topic::PointResult,
-                            log_time_ns: rec.time_ns,
+                            log_time_ns: item.now_ns,
                             data,
                         });
                     }
@@ -624,20 +632,20 @@ fn log_batch(item: &LoopItem) -> Vec<(Topic, u64, Vec<u8>)> {
     let rec = &item.rec;
     let mut batch = Vec::new();
     if item.overrun {
-        batch.push((Topic::Event, rec.time_ns, overrun_json(rec.tick)));
+        batch.push((Topic::Event, item.now_ns, overrun_json(rec.tick)));
     }
     if item.operator != OperatorCommand::None {
         batch.push((
             Topic::Event,
-            rec.time_ns,
+            item.now_ns,
             operator_json(rec.tick, item.operator),
         ));
     }
     if let Some(v) = &item.clearance {
-        batch.push((Topic::Event, rec.time_ns, verdict_json(rec.tick, v)));
+        batch.push((Topic::Event, item.now_ns, verdict_json(rec.tick, v)));
     }
     for e in item.bus_events.iter().flatten() {
-        batch.push((Topic::Event, rec.time_ns, bus_event_json(rec.tick, *e)));
+        batch.push((Topic::Event, item.now_ns, bus_event_json(rec.tick, *e)));
     }
     if let Some(e) = item.event {
         let text = match e {
@@ -646,7 +654,7 @@ fn log_batch(item: &LoopItem) -> Vec<(Topic, u64, Vec<u8>)> {
             _ => None,
         };
         if let Ok(d) = event_json(rec.tick, &e, text.as_deref()) {
-            batch.push((Topic::Event, rec.time_ns, d));
+            batch.push((Topic::Event, item.now_ns, d));
         }
     }
     batch

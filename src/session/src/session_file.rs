@@ -49,9 +49,20 @@ pub enum SessionItem<'a> {
 #[derive(Debug, Default)]
 pub struct Unpacker {
     ticks: BTreeMap<u64, Vec<TickRecord>>,
+    origin_ns: u64,
 }
 
 impl Unpacker {
+    /// An unpacker for a session whose log times start at `origin_ns` on the Unix epoch
+    /// (`log_time_origin_of` its metadata; 0 before v4): a block's per-tick messages are
+    /// logged at the origin plus their tick's time, as a run logs any other message.
+    pub fn with_origin(origin_ns: u64) -> Self {
+        Self {
+            ticks: BTreeMap::new(),
+            origin_ns,
+        }
+    }
+
     /// Calls `emit(log_time_ns, data)` for each per-tick message `m` stands for (itself when
     /// it is not a block).
     pub fn unpack(
@@ -62,18 +73,19 @@ impl Unpacker {
         emit: &mut dyn FnMut(u64, &[u8]),
     ) -> Result<(), BlockError> {
         let mut failed = None;
+        let origin = self.origin_ns;
         self.unpack_items(topic, log_time_ns, data, &mut |item| {
             let json = match item {
                 SessionItem::Message(m) => return emit(m.log_time_ns, m.data),
-                SessionItem::Tick(r) => {
-                    serde_json::to_vec(r)
-                        .map(|j| (r.time_ns, j))
-                        .map_err(|e| BlockError::Column {
-                            column: "tick".into(),
-                            what: e.to_string(),
-                        })
+                SessionItem::Tick(r) => serde_json::to_vec(r)
+                    .map(|j| (origin.saturating_add(r.time_ns), j))
+                    .map_err(|e| BlockError::Column {
+                        column: "tick".into(),
+                        what: e.to_string(),
+                    }),
+                SessionItem::Prediction(p) => {
+                    p.json().map(|j| (origin.saturating_add(p.time_ns), j))
                 }
-                SessionItem::Prediction(p) => p.json().map(|j| (p.time_ns, j)),
             };
             match json {
                 Ok((t, j)) => emit(t, &j),
@@ -125,7 +137,9 @@ impl Unpacker {
                     let data = frames_message(&frames);
                     emit(SessionItem::Message(MessageRef {
                         topic,
-                        log_time_ns: tick.wrapping_mul(gustrig_control::TICK_NS),
+                        log_time_ns: self
+                            .origin_ns
+                            .saturating_add(tick.wrapping_mul(gustrig_control::TICK_NS)),
                         data: &data,
                     }));
                 }
@@ -142,9 +156,18 @@ pub fn read_session(path: &Path) -> Result<SessionMessages, ReadError> {
     Ok(s)
 }
 
+/// As [`read_session`] without the topics derived for viewing (`/controller/signals`,
+/// `/controller/log`): what replay and re-analysis read.
+pub fn read_session_records(path: &Path) -> Result<SessionMessages, ReadError> {
+    let viewing = [Topic::Signals.name(), Topic::Log.name()];
+    let mut s = gustrig_telemetry::read_messages_where(path, &|t| !viewing.contains(&t))?;
+    unpack_session(&mut s, &path.display().to_string())?;
+    Ok(s)
+}
+
 /// Unpacks the blocks of a session read with `read_messages` (`name` labels errors).
 pub fn unpack_session(s: &mut SessionMessages, name: &str) -> Result<(), ReadError> {
-    let mut u = Unpacker::default();
+    let mut u = Unpacker::with_origin(gustrig_telemetry::log_time_origin_of(&s.metadata));
     let mut take = |t: Topic| s.topics.remove(t.name()).unwrap_or_default();
     let (rx, tx, ticks, preds) = (
         take(Topic::CanRx),

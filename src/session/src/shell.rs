@@ -38,6 +38,9 @@ pub(crate) struct ShellSpec {
     pub candump: Option<PathBuf>,
     /// The interface name candump lines carry.
     pub iface: String,
+    /// The loop clock's zero on the Unix epoch (ns), as the session log's: candump stamps
+    /// are it plus the loop's time, so capture and log line up.
+    pub origin_unix_ns: u64,
     /// Where a monitor's request is handed to the loop (`live::command_code`).
     pub operator: Arc<AtomicU8>,
 }
@@ -138,7 +141,7 @@ impl Shell {
                     ));
                     let capture = match (capture_file, capture_rx) {
                         (Some((path, file)), Some(rx)) => Some(tokio::task::spawn_local(
-                            capture_task(path, file, rx, spec.iface, dropped),
+                            capture_task(path, file, rx, spec.iface, spec.origin_unix_ns, dropped),
                         )),
                         _ => None,
                     };
@@ -299,19 +302,17 @@ impl Progress {
 }
 
 /// candump capture of the bus beside the MCAP log. Stamps are wall-clock (as candump's): the
-/// run's start plus the loop's monotonic time of the tick that took or sent the frame.
+/// loop clock's zero on the epoch plus the loop's time the frame arrived or was sent.
 async fn capture_task(
     path: PathBuf,
     file: tokio::fs::File,
     mut rx: mpsc::Receiver<Vec<(u64, RawFrame)>>,
     iface: String,
+    origin_unix_ns: u64,
     dropped: Arc<AtomicU64>,
 ) {
-    // The run's start on the Unix epoch, to the microsecond: candump logs carry 6 fractional
-    // digits, the most can-utils reads.
-    let epoch_ns = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_micros() as u64 * 1000);
+    // To the microsecond: candump logs carry 6 fractional digits, the most can-utils reads.
+    let epoch_ns = origin_unix_ns - origin_unix_ns % 1000;
     let mut out = tokio::io::BufWriter::new(file);
     let mut line = Vec::with_capacity(64 * 32);
     let mut error = None;
@@ -381,6 +382,7 @@ mod tests {
             live_name: Some(name.clone()),
             candump: Some(dir.join("bus.log")),
             iface: "vcan9".into(),
+            origin_unix_ns: 0,
             operator: operator.clone(),
         };
         let (shell, feed) = Shell::start(spec("a.mcap")).expect("shell");

@@ -79,6 +79,9 @@ pub struct RunSpec<'a> {
     pub rearm_after_s: Option<f64>,
     /// Set by a signal (Ctrl-C, SIGTERM, SIGHUP): an operator abort at the next tick.
     pub stop: Option<&'a std::sync::atomic::AtomicBool>,
+    /// The session's start on the Unix epoch (ns), to line its log times up with a tunnel
+    /// log; None: the wall clock at the start. Log times are it plus tick time, exactly.
+    pub start_time_unix_ns: Option<u64>,
 }
 
 /// Sees every tick (record and event) as the loop produces it: the simulation tests' checkers.
@@ -215,6 +218,7 @@ pub fn run_virtual(
         plan_text,
         rearm_after_s,
         stop,
+        start_time_unix_ns,
     } = spec;
     let rearm_after = rearm_after_s.map(|s| (s.max(0.0) * 256.0).round() as u64);
     let mut end = EndWatch::new(rearm_after.map_or(0, |t| t + 10 * 256 + 1));
@@ -240,7 +244,8 @@ pub fn run_virtual(
     rig.attach(&bus);
     let mut port = bus.attach_active("controller");
 
-    let mut info = SessionInfo::default();
+    let mut info =
+        SessionInfo::starting_at(start_time_unix_ns.unwrap_or_else(crate::wall_clock::unix_now_ns));
     for (k, v) in [
         ("gustrig_version", env!("CARGO_PKG_VERSION").to_string()),
         ("git_hash", crate::GIT_HASH.to_string()),
@@ -267,6 +272,8 @@ pub fn run_virtual(
     ] {
         info.entries.insert(k.to_string(), v);
     }
+    let (k, v) = crate::blocks::signal_channels_entry();
+    info.entries.insert(k, v);
     let writer = SessionWriter::create(out, &info)?;
     let logger = Logger::spawn(writer, 8192)?;
     let h = logger.handle();

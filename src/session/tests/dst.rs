@@ -230,6 +230,7 @@ fn twenty_seeds_with_random_faults_keep_every_invariant() {
                 plan_text: PLAN.as_bytes().to_vec(),
                 rearm_after_s: None,
                 stop: None,
+                start_time_unix_ns: None,
             },
             Some(&mut obs),
         );
@@ -285,6 +286,7 @@ fn same_seed_same_session() {
                 plan_text: Vec::new(),
                 rearm_after_s: None,
                 stop: None,
+                start_time_unix_ns: None,
             },
             Some(&mut obs),
         )

@@ -50,6 +50,7 @@ fn missed_periods_do_not_shift_the_predicted_gust() {
             plan_text: Vec::new(),
             rearm_after_s: None,
             stop: None,
+            start_time_unix_ns: None,
         },
         Some(&mut obs),
     )

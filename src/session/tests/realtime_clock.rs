@@ -57,6 +57,7 @@ fn two_hundred_missed_periods_leave_the_prediction_as_on_the_virtual_clock() {
             plan_text: Vec::new(),
             rearm_after_s: None,
             stop: None,
+            start_time_unix_ns: None,
         },
         None,
     )

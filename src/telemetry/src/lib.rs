@@ -7,12 +7,14 @@
 
 pub mod can_records;
 pub mod columns;
+pub mod foxglove_log;
 pub mod logger;
 pub mod messages;
 pub mod reader;
 pub mod recover;
 mod scan;
 pub mod schema;
+pub mod signals;
 pub mod wire;
 pub mod writer;
 
@@ -20,9 +22,13 @@ pub use can_records::{RecordError, can_frames_json, decode_can};
 pub use columns::{BLOCK_SCHEMA_NAME, Block, BlockError, Column, Encoding};
 pub use logger::{LogItem, Logger, LoggerHandle};
 pub use messages::{
-    MessageRef, SessionMessages, read_messages, read_messages_bytes, visit_messages,
+    MessageRef, SessionMessages, read_messages, read_messages_bytes, read_messages_where,
+    visit_messages,
 };
 pub use reader::{ChannelInfo, SessionSummary, read_summary, read_summary_bytes};
 pub use recover::{RecoverReport, recover, recover_bytes};
-pub use schema::{FIRST_SCHEMA_VERSION, SESSION_SCHEMA_VERSION, Topic, schema_version_of};
+pub use schema::{
+    FIRST_SCHEMA_VERSION, LOG_TIME_ORIGIN_KEY, SESSION_SCHEMA_VERSION, Topic, log_time_origin_of,
+    schema_version_of,
+};
 pub use writer::{SessionInfo, SessionWriter, TelemetryError};

@@ -125,8 +125,26 @@ pub fn read_messages(path: &Path) -> Result<SessionMessages, TelemetryError> {
     read_messages_bytes(&bytes, &path.display().to_string())
 }
 
+/// As [`read_messages`], keeping only the topics `keep` accepts (the others are still
+/// scanned and checked, not stored): replay has no use for the per-tick plotting topic.
+pub fn read_messages_where(
+    path: &Path,
+    keep: &dyn Fn(&str) -> bool,
+) -> Result<SessionMessages, TelemetryError> {
+    let bytes = read_file(path)?;
+    read_bytes_where(&bytes, &path.display().to_string(), keep)
+}
+
 /// The in-memory core of [`read_messages`]: `name` labels errors.
 pub fn read_messages_bytes(bytes: &[u8], name: &str) -> Result<SessionMessages, TelemetryError> {
+    read_bytes_where(bytes, name, &|_| true)
+}
+
+fn read_bytes_where(
+    bytes: &[u8],
+    name: &str,
+    keep: &dyn Fn(&str) -> bool,
+) -> Result<SessionMessages, TelemetryError> {
     let mut topics: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
     let mut attachments = Vec::new();
     let mut attachment_media_types = BTreeMap::new();
@@ -134,10 +152,12 @@ pub fn read_messages_bytes(bytes: &[u8], name: &str) -> Result<SessionMessages, 
         bytes,
         name,
         &mut |m| {
-            topics
-                .entry(m.topic.to_string())
-                .or_default()
-                .push((m.log_time_ns, m.data.to_vec()));
+            if keep(m.topic) {
+                topics
+                    .entry(m.topic.to_string())
+                    .or_default()
+                    .push((m.log_time_ns, m.data.to_vec()));
+            }
         },
         &mut |name, media_type, data| {
             attachment_media_types.insert(name.clone(), media_type);

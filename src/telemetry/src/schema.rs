@@ -4,7 +4,28 @@
 /// 2: one `/can/rx` and one `/can/tx` message per tick (v1: one per frame), predictions at
 /// f32 precision. 3: the four tick-rate topics carry one protobuf block per second of
 /// session (`columns.rs`) instead of a JSON message per tick; residuals are recomputed.
-pub const SESSION_SCHEMA_VERSION: u32 = 3;
+/// 4: `log_time` is nanoseconds since the Unix epoch (the session's start, metadata
+/// `log_time_origin_unix_ns`, plus session time), every JSON schema complete with its
+/// required fields, `/controller/log` carries the events as `foxglove.Log` and
+/// `/controller/signals` every tick's values by name (`signals.rs`). Other payloads are v3's.
+pub const SESSION_SCHEMA_VERSION: u32 = 4;
+
+/// The metadata key of the session's start on the Unix epoch (ns): log times are it plus
+/// session time. Sessions before v4 lack it (their log times are session time).
+pub const LOG_TIME_ORIGIN_KEY: &str = "log_time_origin_unix_ns";
+
+/// The metadata key listing the sensor channels (comma-separated, in order) that
+/// `/controller/signals` names: the writer builds the topic's descriptor from it.
+pub const SIGNAL_CHANNELS_KEY: &str = "signal_channels";
+
+/// The start on the Unix epoch a session's metadata declares (0 before v4: log time is
+/// session time).
+pub fn log_time_origin_of(metadata: &std::collections::BTreeMap<String, String>) -> u64 {
+    metadata
+        .get(LOG_TIME_ORIGIN_KEY)
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0)
+}
 
 /// The version of sessions written before it was recorded in the metadata.
 pub const FIRST_SCHEMA_VERSION: u32 = 1;
@@ -27,10 +48,14 @@ pub enum Topic {
     PointResult,
     /// One flutter-clearance step: identification, estimates, decision.
     ClearanceStep,
+    /// The events again as `foxglove.Log`, for the Log panel (derived by the writer).
+    Log,
+    /// One `gustrig.Signals` (protobuf) per tick: every quantity by name, for plotting.
+    Signals,
 }
 
 impl Topic {
-    pub const ALL: [Topic; 7] = [
+    pub const ALL: [Topic; 9] = [
         Topic::CanRx,
         Topic::CanTx,
         Topic::Tick,
@@ -38,6 +63,21 @@ impl Topic {
         Topic::Event,
         Topic::PointResult,
         Topic::ClearanceStep,
+        Topic::Log,
+        Topic::Signals,
+    ];
+
+    /// The topics a writer is given: every one but `/controller/log`, which the writer
+    /// derives from the events (copying tools write these and get the log again).
+    pub const SOURCES: [Topic; 8] = [
+        Topic::CanRx,
+        Topic::CanTx,
+        Topic::Tick,
+        Topic::Prediction,
+        Topic::Event,
+        Topic::PointResult,
+        Topic::ClearanceStep,
+        Topic::Signals,
     ];
 
     pub fn name(self) -> &'static str {
@@ -49,6 +89,8 @@ impl Topic {
             Topic::Event => "/controller/events",
             Topic::PointResult => "/controller/point_results",
             Topic::ClearanceStep => "/clearance/step",
+            Topic::Log => "/controller/log",
+            Topic::Signals => "/controller/signals",
         }
     }
 
@@ -69,6 +111,8 @@ impl Topic {
             Topic::Event => "gustrig.Event",
             Topic::PointResult => "gustrig.PointResult",
             Topic::ClearanceStep => "gustrig.ClearanceStep",
+            Topic::Log => crate::foxglove_log::SCHEMA_NAME,
+            Topic::Signals => crate::signals::SCHEMA_NAME,
         }
     }
 
@@ -79,18 +123,21 @@ impl Topic {
                 r#"{"type":"object","description":"the frames one control tick received or sent","properties":{"frames":{"type":"array","items":{"type":"object","properties":{"time_ns":{"type":"integer","description":"arrival (rx) or send (tx) time"},"id":{"type":"integer"},"dlc":{"type":"integer"},"data":{"type":"string","description":"hex bytes"}},"required":["time_ns","id","dlc","data"]}}},"required":["frames"]}"#
             }
             Topic::Tick => {
-                r#"{"type":"object","description":"one control tick (256 Hz); values in SI units, see channel names","properties":{"tick":{"type":"integer"},"time_ns":{"type":"integer"},"state":{"type":"string"},"phase":{"type":"string"},"segment":{"type":"integer"},"recording":{"type":"boolean"},"values":{"type":"array","items":{"type":"number"}},"airspeed_mps":{"type":"number"},"drive_speed_rev_per_s":{"type":"number"},"cylinder_angle_rad":{"type":"number"},"cmd_speed_rev_per_s":{"type":"number"}}}"#
+                r#"{"type":"object","description":"one control tick (256 Hz); SI units; values[i] and sample_age_ticks[i] are the channels of the session's channels metadata in order (root_displacement_m, midspan_flap_accel_mps2, tip_flap_accel_mps2, tip_lag_accel_mps2, body_flap_accel_mps2, gust_angle_rad)","properties":{"tick":{"type":"integer","minimum":0},"time_ns":{"type":"integer","minimum":0,"description":"tick x 3906250 ns since the session's start"},"state":{"enum":["safe","arming","armed","running","holding","aborting","latched","escalated","complete"]},"phase":{"type":"string"},"segment":{"type":"integer","minimum":0},"recording":{"type":"boolean"},"trip":{"type":["object","null"],"description":"the latched trip, with its kind under \"trip\""},"values":{"type":"array","items":{"type":"number"},"minItems":6,"maxItems":6},"sample_age_ticks":{"type":"array","items":{"type":"integer","minimum":0},"minItems":6,"maxItems":6,"description":"ticks since each channel's sample; 4294967295: no sample yet"},"saturated_mask":{"type":"integer","minimum":0,"maximum":255},"fault_mask":{"type":"integer","minimum":0,"maximum":255},"airspeed_mps":{"type":"number"},"target_airspeed_mps":{"type":"number"},"drive_speed_rev_per_s":{"type":"number"},"cylinder_angle_rad":{"type":"number"},"drive_state":{"type":"integer","minimum":0,"maximum":255},"gust_frequency_hz":{"type":"number"},"cmd_enable":{"type":"boolean"},"cmd_quick_stop":{"type":"boolean"},"cmd_speed_rev_per_s":{"type":"number"},"cmd_counter":{"type":"integer","minimum":0,"maximum":255},"frames_rx":{"type":"integer","minimum":0},"decode_errors":{"type":"integer","minimum":0},"overruns":{"type":"integer","minimum":0}},"required":["tick","time_ns","state","phase","segment","recording","trip","values","sample_age_ticks","saturated_mask","fault_mask","airspeed_mps","target_airspeed_mps","drive_speed_rev_per_s","cylinder_angle_rad","drive_state","gust_frequency_hz","cmd_enable","cmd_quick_stop","cmd_speed_rev_per_s","cmd_counter","frames_rx","decode_errors","overruns"],"additionalProperties":false}"#
             }
             Topic::Prediction => {
-                r#"{"type":"object","description":"the predictor's values for one tick (SI units, f32 precision), residual = measured - predicted","properties":{"tick":{"type":"integer"},"late":{"type":"boolean"},"predicted":{"type":"array","items":{"type":"number"}},"residual":{"type":"array","items":{"type":"number"}},"gust_angle_rad":{"type":"number"}}}"#
+                r#"{"type":"object","description":"the predictor's values for one tick (SI units, f32 precision), residual = measured - predicted, for the first five channels of the tick record","properties":{"tick":{"type":"integer","minimum":0},"late":{"type":"boolean"},"predicted":{"type":"array","items":{"type":"number"},"minItems":5,"maxItems":5},"residual":{"type":"array","items":{"type":"number"},"minItems":5,"maxItems":5},"gust_angle_rad":{"type":"number"}},"required":["tick","late","predicted","residual","gust_angle_rad"],"additionalProperties":false}"#
             }
             Topic::Event => {
-                r#"{"type":"object","properties":{"tick":{"type":"integer"},"event":{"type":"string"},"text":{"type":"string"}}}"#
+                r#"{"type":"object","description":"a supervisor event (\"event\", with its fields), an operator command (\"operator\"), a bus event (\"bus_event\"), a missed period (\"overrun\") or a clearance verdict, at its tick","properties":{"tick":{"type":"integer","minimum":0},"event":{"type":"string"},"text":{"type":"string"},"operator":{"type":"string"},"bus_event":{"type":"string"},"overrun":{"type":"boolean"},"segment":{"type":"integer","minimum":0},"step":{"type":"integer","minimum":0},"airspeed_mps":{"type":"number"}},"required":["tick"]}"#
             }
             Topic::PointResult => {
-                r#"{"type":"object","properties":{"segment":{"type":"integer"},"label":{"type":"string"},"measured_rms":{"type":"object"},"predicted_rms":{"type":"object"}}}"#
+                r#"{"type":"object","description":"one plan point's RMS over its record, measured and predicted, per channel (SI units)","properties":{"segment":{"type":"integer","minimum":0},"label":{"type":"string"},"samples":{"type":"integer","minimum":0},"gust_frequency_hz":{"type":"number"},"airspeed_mps":{"type":"number"},"channels":{"type":"array","items":{"type":"object","properties":{"channel":{"type":"string"},"measured_rms":{"type":"number"},"predicted_rms":{"type":"number"},"ratio":{"type":["number","null"],"description":"measured / predicted; null when the prediction is zero"}},"required":["channel","measured_rms","predicted_rms","ratio"],"additionalProperties":false}}},"required":["segment","label","samples","gust_frequency_hz","airspeed_mps","channels"],"additionalProperties":false}"#
             }
             Topic::ClearanceStep => CLEARANCE_STEP_SCHEMA,
+            Topic::Log => crate::foxglove_log::SCHEMA,
+            // Protobuf: its descriptor is `signals::descriptor_set` of the session's channels.
+            Topic::Signals => "",
         }
     }
 }

@@ -55,6 +55,24 @@ pub fn put_uint(out: &mut Vec<u8>, field: u32, x: u64) {
     }
 }
 
+/// A proto2 `optional` varint field: written even when zero, since presence is its meaning.
+pub fn put_present_uint(out: &mut Vec<u8>, field: u32, x: u64) {
+    put_tag(out, field, VARINT);
+    put_varint(out, x);
+}
+
+/// A `float` field (always written).
+pub fn put_float(out: &mut Vec<u8>, field: u32, x: f32) {
+    put_tag(out, field, FIXED32);
+    out.extend_from_slice(&x.to_le_bytes());
+}
+
+/// A `double` field (always written).
+pub fn put_double(out: &mut Vec<u8>, field: u32, x: f64) {
+    put_tag(out, field, FIXED64);
+    out.extend_from_slice(&x.to_le_bytes());
+}
+
 pub fn put_sint(out: &mut Vec<u8>, field: u32, x: i64) {
     put_uint(out, field, zigzag(x));
 }

@@ -52,6 +52,20 @@ fn with_causes(e: &dyn std::error::Error) -> String {
 #[derive(Debug, Clone, Default)]
 pub struct SessionInfo {
     pub entries: BTreeMap<String, String>,
+    /// The session's start on the Unix epoch (ns): `write` takes session time and logs it
+    /// plus this, and the metadata records it. None: times are logged as given (tools that
+    /// copy a session's messages, keeping its metadata).
+    pub log_time_origin_unix_ns: Option<u64>,
+}
+
+impl SessionInfo {
+    /// A session whose log times are session time plus `origin_unix_ns`.
+    pub fn starting_at(origin_unix_ns: u64) -> Self {
+        Self {
+            entries: BTreeMap::new(),
+            log_time_origin_unix_ns: Some(origin_unix_ns),
+        }
+    }
 }
 
 pub struct SessionWriter {
@@ -62,6 +76,7 @@ pub struct SessionWriter {
     counts: BTreeMap<Topic, u64>,
     last_flush_ns: u64,
     failed: bool,
+    origin_ns: u64,
 }
 
 impl std::fmt::Debug for SessionWriter {
@@ -108,14 +123,26 @@ impl SessionWriter {
             // CPU (higher levels gain nothing on these columns).
             .compression_level(9)
             .chunk_size(Some(1 << 20))
+            .emit_message_indexes(false)
             .profile("gustrig")
             .library(concat!("gustrig/", env!("CARGO_PKG_VERSION")))
             .create(BufWriter::new(file))
             .map_err(mcap_err)?;
         let mut channels = BTreeMap::new();
         let descriptor = crate::columns::descriptor_set();
+        let signal_channels: Vec<&str> = info
+            .entries
+            .get(crate::schema::SIGNAL_CHANNELS_KEY)
+            .map(|c| c.split(',').filter(|n| !n.is_empty()).collect())
+            .unwrap_or_default();
         for t in Topic::ALL {
-            let (sid, encoding) = if blocks && t.is_block() {
+            let (sid, encoding) = if t == Topic::Signals {
+                let d = crate::signals::descriptor_set(&signal_channels);
+                let sid = w
+                    .add_schema(t.schema_name(), "protobuf", &d)
+                    .map_err(mcap_err)?;
+                (sid, "protobuf")
+            } else if blocks && t.is_block() {
                 let sid = w
                     .add_schema(crate::columns::BLOCK_SCHEMA_NAME, "protobuf", &descriptor)
                     .map_err(mcap_err)?;
@@ -136,6 +163,9 @@ impl SessionWriter {
             "session_schema_version".into(),
             SESSION_SCHEMA_VERSION.to_string(),
         );
+        if let Some(o) = info.log_time_origin_unix_ns {
+            meta.insert(crate::schema::LOG_TIME_ORIGIN_KEY.into(), o.to_string());
+        }
         meta.insert(
             "session_layout".into(),
             if blocks { "blocks" } else { "per-tick" }.into(),
@@ -153,6 +183,7 @@ impl SessionWriter {
             counts: BTreeMap::new(),
             last_flush_ns: 0,
             failed: false,
+            origin_ns: info.log_time_origin_unix_ns.unwrap_or(0),
         })
     }
 
@@ -178,22 +209,26 @@ impl SessionWriter {
         })
     }
 
-    /// Writes one message; flushes (closes the chunk) once per second of log time, after the
-    /// second's prediction block.
+    /// Writes one message at `session_time_ns` (logged plus the origin); flushes (closes the
+    /// chunk) once per second, after the second's prediction block. An event is followed by
+    /// its `/controller/log` line; copying tools leave the input's log lines out, since these
+    /// are derived again.
     pub fn write(
         &mut self,
         topic: Topic,
-        log_time_ns: u64,
+        session_time_ns: u64,
         data: &[u8],
     ) -> Result<(), TelemetryError> {
+        let log_time_ns = session_time_ns;
+        let stamp = self.origin_ns.saturating_add(session_time_ns);
         let channel_id = self.channels[&topic];
         let sequence = self.sequence;
         let res = self.writer()?.write_to_known_channel(
             &mcap::records::MessageHeader {
                 channel_id,
                 sequence,
-                log_time: log_time_ns,
-                publish_time: log_time_ns,
+                log_time: stamp,
+                publish_time: stamp,
             },
             data,
         );
@@ -202,6 +237,11 @@ impl SessionWriter {
         }
         self.sequence = self.sequence.wrapping_add(1);
         *self.counts.entry(topic).or_default() += 1;
+        if topic == Topic::Event
+            && let Some(log) = crate::foxglove_log::from_event(stamp, data)
+        {
+            self.write(Topic::Log, log_time_ns, &log)?;
+        }
         let due = log_time_ns >= self.last_flush_ns + FLUSH_EVERY_NS;
         if (due && topic == Topic::Prediction)
             || log_time_ns >= self.last_flush_ns + 2 * FLUSH_EVERY_NS

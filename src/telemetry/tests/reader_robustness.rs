@@ -34,7 +34,8 @@ fn small_session(tag: &str) -> Vec<u8> {
     w.attach("rig.toml", "text/plain", b"[rig]\nname = \"tiny\"\n")
         .expect("attach rig");
     for i in 0..PER_TOPIC {
-        for (k, topic) in Topic::ALL.into_iter().enumerate() {
+        // `/controller/log` is derived from each event: every topic ends up with PER_TOPIC.
+        for (k, topic) in Topic::SOURCES.into_iter().enumerate() {
             let t = (i * Topic::ALL.len() as u64 + k as u64) * 250_000_000;
             let body = format!("{{\"tick\":{i},\"values\":[{i},{k},0.5,-1.25]}}");
             w.write(topic, t, body.as_bytes()).expect("write");

@@ -1,5 +1,7 @@
 use super::*;
 
+use std::collections::BTreeMap;
+
 use gustrig_control::record::{Phase, SupervisorState, Trip};
 use proptest::prelude::*;
 
@@ -44,8 +46,15 @@ fn prediction(tick: u64, rec: &TickRecord) -> Prediction {
     }
 }
 
-/// Packs ticks `range` (prediction missing where `drop(tick)`), then unpacks every block.
+/// Packs ticks `range` (prediction missing where `drop(tick)`): the block messages.
 fn pack(range: std::ops::Range<u64>, drop: &dyn Fn(u64) -> bool) -> Vec<BlockMessage> {
+    let mut all = pack_all(range, drop);
+    all.retain(|(t, _, _)| *t != Topic::Signals);
+    all
+}
+
+/// Every message the packer emits: blocks and each tick's signals.
+fn pack_all(range: std::ops::Range<u64>, drop: &dyn Fn(u64) -> bool) -> Vec<BlockMessage> {
     let mut p = Packer::new();
     let mut out = Vec::new();
     for k in range {
@@ -116,6 +125,76 @@ fn blocks_align_to_seconds_and_unpack_to_the_v2_records() {
     assert_eq!(frames[1], (105 * TICK_NS - 1000, frame(0x290, 105)));
 }
 
+/// The channel fields of one `gustrig.Signals` message: field number to (field, value bits).
+fn signal_channels(d: &[u8]) -> BTreeMap<u32, Vec<(u32, u64)>> {
+    use gustrig_telemetry::wire::{Reader, Value};
+    let mut out = BTreeMap::new();
+    let mut r = Reader::new(d, 0);
+    while let Some((f, v, _)) = r.next_field().expect("field") {
+        if let Value::Len(b) = v
+            && f >= 32
+        {
+            let mut fields = Vec::new();
+            let mut c = Reader::new(b, 0);
+            while let Some((g, w, _)) = c.next_field().expect("channel field") {
+                let bits = match w {
+                    Value::Varint(x) | Value::Fixed64(x) => x,
+                    Value::Fixed32(x) => u64::from(x),
+                    Value::Len(_) => u64::MAX,
+                };
+                fields.push((g, bits));
+            }
+            out.insert(f, fields);
+        }
+    }
+    out
+}
+
+#[test]
+fn every_tick_has_its_signals_message_with_the_prediction_where_there_is_one() {
+    let all = pack_all(100..400, &|k| k == 150);
+    let sig: Vec<&BlockMessage> = all
+        .iter()
+        .filter(|(t, _, _)| *t == Topic::Signals)
+        .collect();
+    assert_eq!(sig.len(), 300);
+    // Each tick's message comes before the block that holds the tick.
+    let first_block = all
+        .iter()
+        .position(|(t, _, _)| *t == Topic::CanRx)
+        .expect("a block");
+    assert_eq!(first_block, 156, "ticks 100..=255 then their blocks");
+    for (k, (_, lt, d)) in (100u64..).zip(&sig) {
+        assert_eq!(*lt, k * TICK_NS);
+        let rec = record(k);
+        let ch = signal_channels(d);
+        assert_eq!(ch.len(), N_CHANNELS, "tick {k}");
+        let root = &ch[&32];
+        let f32_of = |field: u32| {
+            root.iter()
+                .find(|(g, _)| *g == field)
+                .map(|(_, b)| f32::from_bits(*b as u32))
+        };
+        // Plotting precision: 14 significant bits, 11 for the residual.
+        let near = |got: Option<f32>, want: f64, bits: i32| {
+            let g = f64::from(got.expect("present"));
+            assert!(
+                (g - want).abs() <= want.abs() * 2f64.powi(-bits),
+                "{g} against {want}"
+            );
+        };
+        near(f32_of(1), rec.values[0], 13);
+        if k == 150 {
+            assert_eq!(f32_of(2), None, "no prediction: absent, not zero");
+            assert_eq!(f32_of(3), None);
+        } else {
+            let p = prediction(k, &rec);
+            near(f32_of(2), p.predicted[0], 13);
+            near(f32_of(3), rec.values[0] - p.predicted[0], 10);
+        }
+    }
+}
+
 #[test]
 fn a_trip_and_every_state_survive_the_dictionary() {
     let mut p = Packer::new();
@@ -128,6 +207,7 @@ fn a_trip_and_every_state_survive_the_dictionary() {
         p.push(&r, [], [], None, &mut out);
     }
     p.finish(&mut out);
+    out.retain(|(t, _, _)| *t != Topic::Signals);
     let b = Block::decode(&out[2].2).expect("block");
     let recs = unpack_ticks(&b).expect("ticks");
     assert_eq!(
