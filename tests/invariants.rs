@@ -135,14 +135,9 @@ fn each_crate_depends_only_on_what_its_layer_allows() {
 const UNSAFE_EXCEPTIONS: &[(&str, usize, &str)] = &[
     ("src/cli/main.rs", 1, "SIGPIPE back to its default in main"),
     (
-        "src/session/src/preflight.rs",
-        1,
-        "statvfs for the log disk's free space",
-    ),
-    (
         "src/session/src/rt_knobs.rs",
-        3,
-        "mlockall, sched_setaffinity and SCHED_FIFO for the loop thread",
+        1,
+        "SCHED_FIFO for the loop thread (rustix wraps no scheduling policy)",
     ),
     (
         "src/model/tests/no_alloc.rs",

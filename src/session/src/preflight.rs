@@ -67,16 +67,9 @@ pub fn check(out: &Path, plan: &TestPlan, allowance_s: f64) -> Result<(), Sessio
 
 /// Free bytes for an unprivileged writer on the file system holding `dir`; None where unknown.
 #[cfg(target_os = "linux")]
-#[allow(unsafe_code)]
 pub fn free_bytes(dir: &Path) -> Option<u64> {
-    use std::os::unix::ffi::OsStrExt;
-    let c = std::ffi::CString::new(dir.as_os_str().as_bytes()).ok()?;
-    // SAFETY: statvfs writes only into the zeroed struct we pass; the path is NUL-terminated.
-    let (rc, st) = unsafe {
-        let mut st: libc::statvfs = std::mem::zeroed();
-        (libc::statvfs(c.as_ptr(), &mut st), st)
-    };
-    (rc == 0).then(|| st.f_bavail.saturating_mul(st.f_frsize))
+    let st = rustix::fs::statvfs(dir).ok()?;
+    Some(st.f_bavail.saturating_mul(st.f_frsize))
 }
 
 #[cfg(not(target_os = "linux"))]

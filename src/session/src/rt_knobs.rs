@@ -1,7 +1,8 @@
 //! The real-time knobs of the loop thread: memory locking, CPU affinity and SCHED_FIFO, each
 //! requested from the rig config and each outcome recorded, never silently ignored.
 //!
-//! The only unsafe code of the workspace: three libc calls with plain-data arguments.
+//! Memory locking and affinity go through rustix; SCHED_FIFO is the one libc call left (see
+//! `set_fifo`), with plain-data arguments.
 
 use std::fmt;
 
@@ -104,32 +105,35 @@ pub fn apply(request: &KnobRequest) -> KnobReport {
 }
 
 #[cfg(target_os = "linux")]
-#[allow(unsafe_code)]
 fn lock_memory() -> KnobOutcome {
-    // SAFETY: mlockall takes flags only and touches no memory of ours.
-    let rc = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) };
-    outcome(rc)
+    use rustix::mm::{MlockAllFlags, mlockall};
+    io_outcome(mlockall(MlockAllFlags::CURRENT | MlockAllFlags::FUTURE))
 }
 
 #[cfg(target_os = "linux")]
-#[allow(unsafe_code)]
 fn set_affinity(cpus: &[u32]) -> KnobOutcome {
-    let max = 8 * std::mem::size_of::<libc::cpu_set_t>();
+    use rustix::thread::{CpuSet, sched_setaffinity};
+    let max = CpuSet::MAX_CPU;
     if let Some(bad) = cpus.iter().find(|&&c| c as usize >= max) {
-        return KnobOutcome::Failed(format!("CPU {bad} is beyond the {max} a cpu_set_t holds"));
+        return KnobOutcome::Failed(format!("CPU {bad} is beyond the {max} a cpu set holds"));
     }
-    // SAFETY: cpu_set_t is plain bits; zeroed is the empty set, CPU_SET writes inside it (the
-    // index is checked above), and sched_setaffinity reads exactly size_of of it.
-    let rc = unsafe {
-        let mut set: libc::cpu_set_t = std::mem::zeroed();
-        for &c in cpus {
-            libc::CPU_SET(c as usize, &mut set);
-        }
-        libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set)
-    };
-    outcome(rc)
+    let mut set = CpuSet::new();
+    for &c in cpus {
+        set.set(c as usize);
+    }
+    io_outcome(sched_setaffinity(None, &set))
 }
 
+#[cfg(target_os = "linux")]
+fn io_outcome(r: rustix::io::Result<()>) -> KnobOutcome {
+    match r {
+        Ok(()) => KnobOutcome::Applied,
+        Err(e) => KnobOutcome::Failed(std::io::Error::from(e).to_string()),
+    }
+}
+
+/// libc, not rustix: rustix has no `sched_setscheduler` (it wraps no scheduling-policy
+/// calls), and nix's is the same libc call behind the same unsafe.
 #[cfg(target_os = "linux")]
 #[allow(unsafe_code)]
 fn set_fifo(priority: u32) -> KnobOutcome {
