@@ -1,7 +1,8 @@
 //! Signal analysis used by reports and tests: RMS, FFT amplitude spectra and averaged PSDs,
 //! following the paper's protocol (256 Hz, 1024-point records, averages over sweep periods).
 
-use std::f64::consts::PI;
+use realfft::RealFftPlanner;
+use realfft::num_complex::Complex;
 
 pub fn rms(x: &[f64]) -> f64 {
     if x.is_empty() {
@@ -16,103 +17,21 @@ pub fn detrend_mean(x: &[f64]) -> Vec<f64> {
     x.iter().map(|v| v - m).collect()
 }
 
-/// In-place iterative radix-2 FFT; `re.len()` must be a power of two. Twiddles come from one
-/// table (a sin_cos per butterfly would cost more than the butterflies).
-fn fft_pow2(re: &mut [f64], im: &mut [f64]) {
-    let n = re.len();
-    if n < 2 {
-        return;
+/// The half spectrum X\[0..=n/2\] of a real signal (n ≥ 1) by `realfft` (rustfft's
+/// mixed-radix and Bluestein kernels under it), in place of our own radix-2 and chirp-z
+/// transforms: reports transform a few records of any length (2560 samples for 10 s), and a
+/// maintained library is faster and better tested. Not on the prediction path, so replay
+/// bits do not depend on it. A plan per call: a report makes a handful of transforms.
+fn half_spectrum(x: &[f64]) -> Vec<Complex<f64>> {
+    let mut planner = RealFftPlanner::<f64>::new();
+    let r2c = planner.plan_fft_forward(x.len());
+    let mut input = x.to_vec();
+    let mut out = r2c.make_output_vec();
+    // The buffers are the plan's own sizes, the only thing realfft checks.
+    if r2c.process(&mut input, &mut out).is_err() {
+        out.fill(Complex::new(0.0, 0.0));
     }
-    let mut j = 0;
-    for i in 1..n {
-        let mut bit = n >> 1;
-        while j & bit != 0 {
-            j ^= bit;
-            bit >>= 1;
-        }
-        j |= bit;
-        if i < j {
-            re.swap(i, j);
-            im.swap(i, j);
-        }
-    }
-    let (tw_c, tw_s): (Vec<f64>, Vec<f64>) = (0..n / 2)
-        .map(|k| {
-            let (s, c) = (-2.0 * PI * k as f64 / n as f64).sin_cos();
-            (c, s)
-        })
-        .unzip();
-    let mut len = 2;
-    while len <= n {
-        let stride = n / len;
-        for start in (0..n).step_by(len) {
-            for k in 0..len / 2 {
-                let (c, s) = (tw_c[k * stride], tw_s[k * stride]);
-                let (a, b) = (start + k, start + k + len / 2);
-                let tr = re[b] * c - im[b] * s;
-                let ti = re[b] * s + im[b] * c;
-                re[b] = re[a] - tr;
-                im[b] = im[a] - ti;
-                re[a] += tr;
-                im[a] += ti;
-            }
-        }
-        len <<= 1;
-    }
-}
-
-/// Discrete Fourier transform of a real signal of any length: radix-2 directly, other
-/// lengths (a 10 s record at 256 Hz is 2560 samples) by Bluestein's chirp-z algorithm on a
-/// power-of-two convolution, O(n log n) either way.
-fn dft(x: &[f64]) -> (Vec<f64>, Vec<f64>) {
-    let n = x.len();
-    if n.is_power_of_two() {
-        let mut re = x.to_vec();
-        let mut im = vec![0.0; n];
-        fft_pow2(&mut re, &mut im);
-        return (re, im);
-    }
-    // Chirp w_k = exp(-i pi k^2 / n); k^2 mod 2n keeps the angle exact for long records.
-    let chirp: Vec<(f64, f64)> = (0..n)
-        .map(|k| {
-            let k2 = (k as u128 * k as u128 % (2 * n as u128)) as f64;
-            let (s, c) = (-PI * k2 / n as f64).sin_cos();
-            (c, s)
-        })
-        .collect();
-    let m = (2 * n - 1).next_power_of_two();
-    let (mut ar, mut ai) = (vec![0.0; m], vec![0.0; m]);
-    for (k, (&v, &(c, s))) in x.iter().zip(&chirp).enumerate() {
-        ar[k] = v * c;
-        ai[k] = v * s;
-    }
-    let (mut br, mut bi) = (vec![0.0; m], vec![0.0; m]);
-    for (k, &(c, s)) in chirp.iter().enumerate() {
-        br[k] = c;
-        bi[k] = -s;
-        if k > 0 {
-            br[m - k] = c;
-            bi[m - k] = -s;
-        }
-    }
-    fft_pow2(&mut ar, &mut ai);
-    fft_pow2(&mut br, &mut bi);
-    // Pointwise product, then the inverse transform as a forward one of the conjugate.
-    for k in 0..m {
-        let (r, i) = (ar[k] * br[k] - ai[k] * bi[k], ar[k] * bi[k] + ai[k] * br[k]);
-        ar[k] = r;
-        ai[k] = -i;
-    }
-    fft_pow2(&mut ar, &mut ai);
-    let inv_m = 1.0 / m as f64;
-    let mut re = vec![0.0; n];
-    let mut im = vec![0.0; n];
-    for (k, &(c, s)) in chirp.iter().enumerate() {
-        let (yr, yi) = (ar[k] * inv_m, -ai[k] * inv_m);
-        re[k] = yr * c - yi * s;
-        im[k] = yr * s + yi * c;
-    }
-    (re, im)
+    out
 }
 
 /// Single-sided amplitude spectrum: (frequencies Hz, amplitude in signal units), so that a
@@ -122,7 +41,7 @@ pub fn amplitude_spectrum(x: &[f64], sample_rate_hz: f64) -> (Vec<f64>, Vec<f64>
     if n < 2 {
         return (vec![], vec![]);
     }
-    let (re, im) = dft(x);
+    let spectrum = half_spectrum(x);
     let half = n / 2;
     let mut f = Vec::with_capacity(half + 1);
     let mut a = Vec::with_capacity(half + 1);
@@ -133,7 +52,7 @@ pub fn amplitude_spectrum(x: &[f64], sample_rate_hz: f64) -> (Vec<f64>, Vec<f64>
         } else {
             2.0
         };
-        a.push(scale * (re[k] * re[k] + im[k] * im[k]).sqrt() / n as f64);
+        a.push(scale * spectrum[k].norm() / n as f64);
     }
     (f, a)
 }
@@ -174,11 +93,10 @@ pub fn averaged_psd(x: &[f64], sample_rate_hz: f64, segment_len: usize) -> (Vec<
     let mut psd = vec![0.0; half + 1];
     for s in 0..segs {
         let seg = detrend_mean(&x[s * segment_len..(s + 1) * segment_len]);
-        let (re, im) = dft(&seg);
+        let spectrum = half_spectrum(&seg);
         for k in 0..=half {
             let scale = if k == 0 || k == half { 1.0 } else { 2.0 };
-            psd[k] +=
-                scale * (re[k] * re[k] + im[k] * im[k]) / (sample_rate_hz * segment_len as f64);
+            psd[k] += scale * spectrum[k].norm_sqr() / (sample_rate_hz * segment_len as f64);
         }
     }
     let f = (0..=half)
@@ -190,6 +108,7 @@ pub fn averaged_psd(x: &[f64], sample_rate_hz: f64, segment_len: usize) -> (Vec<
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     #[test]
     fn sine_amplitude_and_rms() {
@@ -214,17 +133,20 @@ mod tests {
         assert!((var - 0.5).abs() < 1e-9, "{var}");
     }
 
-    /// Bluestein and radix-2 against the textbook O(n^2) sum, to 1e-9 of the largest line.
+    /// The library's transform against the textbook O(n^2) sum, to 1e-9 of the largest line,
+    /// at powers of two, primes and the record lengths reports use.
     #[test]
     fn fast_transforms_match_the_direct_sum() {
-        for n in [1usize, 2, 3, 12, 16, 100, 1000, 2560] {
+        for n in [1usize, 2, 3, 12, 16, 100, 1000, 1021, 2560] {
             let x: Vec<f64> = (0..n)
                 .map(|i| ((i * 7) % 5) as f64 + (0.3 * i as f64).sin())
                 .collect();
-            let (re, im) = dft(&x);
+            let spectrum = half_spectrum(&x);
+            assert_eq!(spectrum.len(), n / 2 + 1);
+            let (re, im): (Vec<f64>, Vec<f64>) = spectrum.iter().map(|c| (c.re, c.im)).unzip();
             let mut worst = 0.0f64;
             let mut peak = 0.0f64;
-            for k in 0..n {
+            for k in 0..=n / 2 {
                 let (mut r, mut m) = (0.0, 0.0);
                 for (t, v) in x.iter().enumerate() {
                     let ang = -2.0 * PI * ((k * t) % n) as f64 / n as f64;
