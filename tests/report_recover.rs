@@ -257,6 +257,14 @@ fn recover_truncated_sessions() {
         );
         assert!(String::from_utf8_lossy(&info.stdout).contains(&format!("{got} messages")));
         // A recovered file is a complete session: the report accepts it.
+        let report = d.join(format!("report-{quarter}"));
+        let r = gustrig(&["report", s(&fixed), "--out", s(&report)]);
+        assert!(
+            r.status.success(),
+            "report of the file recovered from {quarter}/4: {}",
+            String::from_utf8_lossy(&r.stderr)
+        );
+        assert!(report.join("index.html").is_file());
         if quarter == 4 {
             assert_eq!(got, original);
         }

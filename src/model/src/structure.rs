@@ -476,6 +476,16 @@ mod tests {
                 (got.abs() - w.abs()).abs() < 2e-5 * w.abs().max(1.0),
                 "T_1{j}1 = {got}"
             );
+            // One convention for the whole row: each sign agrees with the fixture's exactly
+            // when the j = 1 entry's does.
+            if j > 1 {
+                let flip_1 = (s.t_ijk[1] * want[1]).signum();
+                assert_eq!(
+                    (got * w).signum(),
+                    flip_1,
+                    "T_1{j}1 = {got} against {w}: the sign pattern differs from the fixture's"
+                );
+            }
         }
         // Gradient of the energy equals the force (finite differences).
         let q = [0.01, 0.02, -0.01, 0.005, 0.002, 0.03];
