@@ -112,12 +112,55 @@ fn clearance_json(s: &LiveStatus) -> serde_json::Value {
     })
 }
 
-fn fmt_value(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v:>12.4e}")
-    } else {
-        format!("{:>12}", "-")
+/// The SI unit a channel's name ends in (`_m`, `_mps2`, `_rad`), as printed.
+fn unit_of(channel: &str) -> &'static str {
+    match channel.rsplit('_').next() {
+        Some("m") => "m",
+        Some("mps2") => "m/s²",
+        Some("rad") => "rad",
+        Some("mps") => "m/s",
+        _ => "",
     }
+}
+
+/// Engineering notation with an SI prefix and four significant digits (`-1.234 mm`,
+/// `12.35 m/s²`), right-aligned in 12 columns: an operator reads magnitudes, not exponents.
+fn fmt_value(v: f64, unit: &str) -> String {
+    if !v.is_finite() {
+        return format!("{:>12}", "-");
+    }
+    if v == 0.0 {
+        return format!("{:>12}", format!("0 {unit}"));
+    }
+    const PREFIXES: [(i32, &str); 9] = [
+        (-12, "p"),
+        (-9, "n"),
+        (-6, "µ"),
+        (-3, "m"),
+        (0, ""),
+        (3, "k"),
+        (6, "M"),
+        (9, "G"),
+        (12, "T"),
+    ];
+    let exp3 = ((v.abs().log10() / 3.0).floor() as i32 * 3).clamp(-12, 12);
+    let mut mantissa = v / 10f64.powi(exp3);
+    let mut exp3 = exp3;
+    // 999.96 rounds to 1000.0 at four digits: show it as 1.000 of the next prefix.
+    if mantissa.abs() >= 999.95 && exp3 < 12 {
+        mantissa /= 1000.0;
+        exp3 += 3;
+    }
+    let prefix = PREFIXES
+        .iter()
+        .find(|(e, _)| *e == exp3)
+        .map_or("", |(_, p)| p);
+    let decimals = match mantissa.abs() {
+        m if m >= 100.0 => 1,
+        m if m >= 10.0 => 2,
+        _ => 3,
+    };
+    format!("{:>12}", format!("{mantissa:.decimals$} {prefix}{unit}"))
 }
 
 fn render(s: &LiveStatus, events: &[String]) -> String {
@@ -160,10 +203,10 @@ fn render(s: &LiveStatus, events: &[String]) -> String {
     for (i, name) in CHANNELS.iter().enumerate() {
         out.push_str(&format!(
             "{name:<26}{}{}{}{}\n",
-            fmt_value(s.values[i]),
-            fmt_value(s.rms_1s[i]),
-            fmt_value(s.predicted[i]),
-            fmt_value(s.predicted_rms_1s[i])
+            fmt_value(s.values[i], unit_of(name)),
+            fmt_value(s.rms_1s[i], unit_of(name)),
+            fmt_value(s.predicted[i], unit_of(name)),
+            fmt_value(s.predicted_rms_1s[i], unit_of(name))
         ));
     }
     if s.clearance_step != u32::MAX {
@@ -320,6 +363,42 @@ fn watch(client: &LiveClient, timeout: Duration) -> CmdResult {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn values_read_in_engineering_notation_with_their_unit() {
+        let cases = [
+            (-1.2346e-3, "m", "-1.235 mm"),
+            (12.346, "m/s²", "12.35 m/s²"),
+            (0.02051, "rad", "20.51 mrad"),
+            (2.5e-7, "m", "250.0 nm"),
+            (999.96, "m/s²", "1.000 km/s²"),
+            (0.0, "m", "0 m"),
+            (f64::NAN, "m", "-"),
+        ];
+        for (v, unit, want) in cases {
+            assert_eq!(fmt_value(v, unit).trim(), want, "{v}");
+            assert_eq!(fmt_value(v, unit).chars().count().max(12), 12, "{v}");
+        }
+        assert_eq!(unit_of("root_displacement_m"), "m");
+        assert_eq!(unit_of("tip_flap_accel_mps2"), "m/s²");
+        assert_eq!(unit_of("gust_angle_rad"), "rad");
+        let mut status = LiveStatus::default();
+        status.values[0] = -2.5e-4;
+        status.values[1] = 3.25;
+        let text = render(&status, &[]);
+        assert!(
+            text.contains("-250.0 µm") && text.contains("3.250 m/s²"),
+            "{text}"
+        );
+        // No number in e-notation: a digit, an 'e', then a sign or a digit.
+        let b = text.as_bytes();
+        assert!(
+            !b.windows(3).any(|w| w[0].is_ascii_digit()
+                && w[1] == b'e'
+                && (w[2] == b'-' || w[2] == b'+' || w[2].is_ascii_digit())),
+            "{text}"
+        );
+    }
 
     #[test]
     fn the_clearance_block_shows_only_once_a_step_is_analysed() {
