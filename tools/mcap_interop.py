@@ -156,7 +156,9 @@ def check_signals(path, metadata):
                 for leaf in ("measured", "predicted", "residual"):
                     if v.HasField(leaf):
                         seen[f"{ch}.{leaf}"] = True
-    if metadata.get("session_schema_version", "0") >= "4" and n == 0 and channels:
+    v = metadata.get("session_schema_version", "0")
+    version = int(v) if v.isdigit() else 0
+    if version >= 4 and n == 0 and channels:
         problems.append("/controller/signals: no message")
     want = [f"{c}.{leaf}" for c in channels for leaf in ("measured", "predicted")]
     for p in want:

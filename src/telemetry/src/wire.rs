@@ -67,12 +67,6 @@ pub fn put_float(out: &mut Vec<u8>, field: u32, x: f32) {
     out.extend_from_slice(&x.to_le_bytes());
 }
 
-/// A `double` field (always written).
-pub fn put_double(out: &mut Vec<u8>, field: u32, x: f64) {
-    put_tag(out, field, FIXED64);
-    out.extend_from_slice(&x.to_le_bytes());
-}
-
 pub fn put_sint(out: &mut Vec<u8>, field: u32, x: i64) {
     put_uint(out, field, zigzag(x));
 }

@@ -219,7 +219,6 @@ impl SessionWriter {
         session_time_ns: u64,
         data: &[u8],
     ) -> Result<(), TelemetryError> {
-        let log_time_ns = session_time_ns;
         let stamp = self.origin_ns.saturating_add(session_time_ns);
         let channel_id = self.channels[&topic];
         let sequence = self.sequence;
@@ -240,13 +239,13 @@ impl SessionWriter {
         if topic == Topic::Event
             && let Some(log) = crate::foxglove_log::from_event(stamp, data)
         {
-            self.write(Topic::Log, log_time_ns, &log)?;
+            self.write(Topic::Log, session_time_ns, &log)?;
         }
-        let due = log_time_ns >= self.last_flush_ns + FLUSH_EVERY_NS;
+        let due = session_time_ns >= self.last_flush_ns + FLUSH_EVERY_NS;
         if (due && topic == Topic::Prediction)
-            || log_time_ns >= self.last_flush_ns + 2 * FLUSH_EVERY_NS
+            || session_time_ns >= self.last_flush_ns + 2 * FLUSH_EVERY_NS
         {
-            self.last_flush_ns = log_time_ns;
+            self.last_flush_ns = session_time_ns;
             self.flush()?;
         }
         Ok(())
