@@ -548,26 +548,8 @@ pub fn descriptor_set() -> Vec<u8> {
     const SINT64: u64 = 18;
     const OPTIONAL: u64 = 1;
     const REPEATED: u64 = 3;
-    let field = |name: &str, number: u64, label: u64, ty: u64, type_name: Option<&str>| {
-        let mut f = Vec::new();
-        wire::put_bytes(&mut f, 1, name.as_bytes());
-        wire::put_uint(&mut f, 3, number);
-        wire::put_uint(&mut f, 4, label);
-        wire::put_uint(&mut f, 5, ty);
-        if let Some(t) = type_name {
-            wire::put_bytes(&mut f, 6, t.as_bytes());
-        }
-        wire::put_bytes(&mut f, 10, name.as_bytes()); // json_name
-        f
-    };
-    let message = |name: &str, fields: &[Vec<u8>]| {
-        let mut m = Vec::new();
-        wire::put_bytes(&mut m, 1, name.as_bytes());
-        for f in fields {
-            wire::put_bytes(&mut m, 2, f);
-        }
-        m
-    };
+    let field = wire::descriptor_field;
+    let message = wire::descriptor_message;
     let column = message(
         "Column",
         &[

@@ -179,26 +179,11 @@ pub fn descriptor_set(channel_names: &[&str]) -> Vec<u8> {
     const MESSAGE: u64 = 11;
     const UINT32: u64 = 13;
     const OPTIONAL: u64 = 1;
+    // Every field is proto2 `optional`: presence is what "absent" means here.
     let field = |name: &str, number: u32, ty: u64, type_name: Option<&str>| {
-        let mut f = Vec::new();
-        wire::put_bytes(&mut f, 1, name.as_bytes());
-        wire::put_uint(&mut f, 3, u64::from(number));
-        wire::put_uint(&mut f, 4, OPTIONAL);
-        wire::put_uint(&mut f, 5, ty);
-        if let Some(t) = type_name {
-            wire::put_bytes(&mut f, 6, t.as_bytes());
-        }
-        wire::put_bytes(&mut f, 10, name.as_bytes()); // json_name: the name as written
-        f
+        wire::descriptor_field(name, u64::from(number), OPTIONAL, ty, type_name)
     };
-    let message = |name: &str, fields: &[Vec<u8>]| {
-        let mut m = Vec::new();
-        wire::put_bytes(&mut m, 1, name.as_bytes());
-        for f in fields {
-            wire::put_bytes(&mut m, 2, f);
-        }
-        m
-    };
+    let message = wire::descriptor_message;
     let channel = message(
         "Channel",
         &[

@@ -61,6 +61,38 @@ pub fn put_present_uint(out: &mut Vec<u8>, field: u32, x: u64) {
     put_varint(out, x);
 }
 
+/// A `FieldDescriptorProto` (descriptor.proto): name, number, label, type, the type name of
+/// a message field, and the name as written for JSON. The block and signals descriptors
+/// (`columns.rs`, `signals.rs`) are built from these.
+pub fn descriptor_field(
+    name: &str,
+    number: u64,
+    label: u64,
+    ty: u64,
+    type_name: Option<&str>,
+) -> Vec<u8> {
+    let mut f = Vec::new();
+    put_bytes(&mut f, 1, name.as_bytes());
+    put_uint(&mut f, 3, number);
+    put_uint(&mut f, 4, label);
+    put_uint(&mut f, 5, ty);
+    if let Some(t) = type_name {
+        put_bytes(&mut f, 6, t.as_bytes());
+    }
+    put_bytes(&mut f, 10, name.as_bytes());
+    f
+}
+
+/// A `DescriptorProto`: the message's name and its fields ([`descriptor_field`]).
+pub fn descriptor_message(name: &str, fields: &[Vec<u8>]) -> Vec<u8> {
+    let mut m = Vec::new();
+    put_bytes(&mut m, 1, name.as_bytes());
+    for f in fields {
+        put_bytes(&mut m, 2, f);
+    }
+    m
+}
+
 /// A `float` field (always written).
 pub fn put_float(out: &mut Vec<u8>, field: u32, x: f32) {
     put_tag(out, field, FIXED32);
