@@ -5,11 +5,13 @@
 # speed (`gustrig flutter --truth`). One line per case; "reached" is highest step / truth U_F.
 #
 # Usage: [MARGIN=1.15] tools/clearance_live.sh [SEEDS...]   (default seed 1; MARGIN overrides
-# safety.clearance_margin, MIN_ZETA safety.min_damping_ratio; GUST scales the truth plant's gust, truth.gust_amplitude_scale)
+# safety.clearance_margin, MIN_ZETA safety.min_damping_ratio, PLAN the plan file; GUST scales the truth plant's gust, truth.gust_amplitude_scale)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release -q
-bin=target/release/gustrig
+# BIN: a gustrig binary to use as it is (no build).
+if [ -z "${BIN:-}" ]; then cargo build --release -q; fi
+bin=${BIN:-target/release/gustrig}
+plan=${PLAN:-rig-config/plans/flutter-clearance.toml}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 seeds=("${@:-1}")
@@ -26,7 +28,7 @@ for c in "${cases[@]}"; do
     uf=$("$bin" flutter --rig "$rig" --support l-29.7cm --truth --json |
         python3 -c "import json,sys; print(json.load(sys.stdin)['flutter_speed_mps'])")
     for seed in "${seeds[@]}"; do
-        "$bin" run --plan rig-config/plans/flutter-clearance.toml --rig "$rig" --seed "$seed" \
+        "$bin" run --plan "$plan" --rig "$rig" --seed "$seed" \
             --out "$tmp/s.mcap" --force >/dev/null 2>&1 || true
         python3 - "$gj" "$dmp" "$bb" "$seed" "$uf" "$tmp/s.mcap" <<'PY'
 import json, sys
