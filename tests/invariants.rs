@@ -120,6 +120,12 @@ fn each_crate_depends_only_on_what_its_layer_allows() {
                 "{name} depends on mcap: only the telemetry crate reads and writes MCAP"
             );
         }
+        if list.iter().any(|d| d == "foxglove") {
+            assert_eq!(
+                name, "gustrig",
+                "{name} depends on foxglove: the live server is the binary's; libraries offer a LiveTap"
+            );
+        }
         if list.iter().any(|d| d == "socketcan" || d == "iceoryx2") {
             assert!(
                 ["gustrig-rig", "gustrig-session"].contains(&name.as_str()),

@@ -60,6 +60,7 @@ fn run(tag: &str, plan_text: &str, faults: &str, rearm_after_s: Option<f64>) -> 
             rearm_after_s,
             stop: None,
             start_time_unix_ns: None,
+            live_tap: None,
         },
         Some(&mut obs),
     )

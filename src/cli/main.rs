@@ -7,6 +7,7 @@ mod can_cmd;
 mod clearance_cmd;
 mod config_cmd;
 mod exit;
+mod foxglove_live;
 mod gust_spec;
 mod mcap_cmd;
 mod model_cmd;

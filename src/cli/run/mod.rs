@@ -72,6 +72,11 @@ pub struct RunArgs {
     /// monitor --send rearm`) before the run ends; 0 ends the run at the latch.
     #[arg(long, value_name = "S", default_value_t = 0.0)]
     pub rearm_window_s: f64,
+    /// Serve the run's channels live over Foxglove's WebSocket protocol (open the connection
+    /// in Foxglove or Lichtblick). Loopback, port 8765, unless an address is given; port 0
+    /// takes a free one. A viewer that falls behind drops its own backlog, never the log.
+    #[arg(long, value_name = "ADDR:PORT", num_args = 0..=1, default_missing_value = crate::foxglove_live::DEFAULT_ADDR)]
+    pub foxglove: Option<String>,
 }
 
 pub fn run(a: RunArgs) -> CmdResult {
@@ -131,6 +136,7 @@ pub fn run(a: RunArgs) -> CmdResult {
         None => gustrig_simrig::FaultSchedule::none(),
     };
     let limits = limits_for(&cfg, &plan, a.no_flutter_check)?;
+    let (_live, live_tap) = foxglove_server(&a)?.unzip();
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     crate::signals::watch_stop_signals(stop.clone());
     let spec = gustrig_session::RunSpec {
@@ -143,6 +149,7 @@ pub fn run(a: RunArgs) -> CmdResult {
         rearm_after_s: a.rearm_after_s,
         stop: Some(&stop),
         start_time_unix_ns: a.start_time,
+        live_tap,
     };
     // Points done and rig seconds on a terminal: an hour's plan takes half a minute here.
     let rig_s = plan.nominal_duration_s().ceil().max(1.0) as usize;
@@ -278,6 +285,21 @@ fn run_exit(outcome: &gustrig_session::Outcome) -> CmdResult {
     }
 }
 
+/// The `--foxglove` server, when asked for: started before the run so a viewer can connect
+/// first; the address is said on stderr (port 0 takes a free one).
+fn foxglove_server(a: &RunArgs) -> Result<Option<crate::foxglove_live::Started>, Failure> {
+    let Some(addr) = &a.foxglove else {
+        return Ok(None);
+    };
+    let addr = crate::foxglove_live::parse_addr(addr).map_err(bad_input)?;
+    let (server, tap) = crate::foxglove_live::start(addr).map_err(runtime)?;
+    eprintln!(
+        "foxglove: serving the run live on ws://{} (Foxglove: Open connection)",
+        server.addr
+    );
+    Ok(Some((server, tap)))
+}
+
 /// Real clock against the iceoryx2 virtual bus or SocketCAN.
 fn run_real(a: &RunArgs, cfg: &RigConfig, plan: &TestPlan) -> CmdResult {
     if a.clock != ClockArg::Real {
@@ -306,6 +328,7 @@ fn run_real(a: &RunArgs, cfg: &RigConfig, plan: &TestPlan) -> CmdResult {
         )));
     };
     let limits = limits_for(cfg, plan, a.no_flutter_check)?;
+    let (_live, live_tap) = foxglove_server(a)?.unzip();
     let rt = &cfg.realtime;
     let knobs = gustrig_session::rt_knobs::KnobRequest {
         sched_fifo_priority: rt.sched_fifo_priority,
@@ -332,6 +355,7 @@ fn run_real(a: &RunArgs, cfg: &RigConfig, plan: &TestPlan) -> CmdResult {
         candump: a.candump.clone(),
         rearm_window_s: a.rearm_window_s,
         clock: None,
+        live_tap,
     };
     if !a.no_live {
         eprintln!(

@@ -52,6 +52,9 @@ pub struct RealtimeSpec<'a> {
     pub rearm_window_s: f64,
     /// The loop's time source; None: the monotonic clock.
     pub clock: Option<Box<dyn crate::loop_clock::LoopClock>>,
+    /// A live viewer's copy of everything logged (the binary's Foxglove server): fed by the
+    /// logger task on the shell, never by the loop thread.
+    pub live_tap: Option<Box<dyn gustrig_telemetry::LiveTap>>,
 }
 
 /// Lateness of the loop's wake-ups: a fixed histogram (10 µs bins up to 100 ms), so
@@ -199,8 +202,12 @@ pub fn run_realtime(
     }
     let (k, v) = crate::blocks::signal_channels_entry();
     info.entries.insert(k, v);
+    let mut writer = SessionWriter::create(spec.out, &info)?;
+    if let Some(tap) = spec.live_tap {
+        writer = writer.with_tap(tap);
+    }
     let (shell, feed) = Shell::start(ShellSpec {
-        writer: SessionWriter::create(spec.out, &info)?,
+        writer,
         log_capacity: 1 << 14,
         live_name: spec.live_name.clone(),
         candump: spec.candump.clone(),

@@ -82,6 +82,8 @@ pub struct RunSpec<'a> {
     /// The session's start on the Unix epoch (ns), to line its log times up with a tunnel
     /// log; None: the wall clock at the start. Log times are it plus tick time, exactly.
     pub start_time_unix_ns: Option<u64>,
+    /// A live viewer's copy of everything logged (the binary's Foxglove server).
+    pub live_tap: Option<Box<dyn gustrig_telemetry::LiveTap>>,
 }
 
 /// Sees every tick (record and event) as the loop produces it: the simulation tests' checkers.
@@ -219,6 +221,7 @@ pub fn run_virtual(
         rearm_after_s,
         stop,
         start_time_unix_ns,
+        live_tap,
     } = spec;
     let rearm_after = rearm_after_s.map(|s| (s.max(0.0) * 256.0).round() as u64);
     let mut end = EndWatch::new(rearm_after.map_or(0, |t| t + 10 * 256 + 1));
@@ -274,7 +277,10 @@ pub fn run_virtual(
     }
     let (k, v) = crate::blocks::signal_channels_entry();
     info.entries.insert(k, v);
-    let writer = SessionWriter::create(out, &info)?;
+    let mut writer = SessionWriter::create(out, &info)?;
+    if let Some(tap) = live_tap {
+        writer = writer.with_tap(tap);
+    }
     let logger = Logger::spawn(writer, 8192)?;
     let h = logger.handle();
     attach_session_files(&h, rig_text, plan_text);

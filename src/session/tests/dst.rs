@@ -231,6 +231,7 @@ fn twenty_seeds_with_random_faults_keep_every_invariant() {
                 rearm_after_s: None,
                 stop: None,
                 start_time_unix_ns: None,
+                live_tap: None,
             },
             Some(&mut obs),
         );
@@ -287,6 +288,7 @@ fn same_seed_same_session() {
                 rearm_after_s: None,
                 stop: None,
                 start_time_unix_ns: None,
+                live_tap: None,
             },
             Some(&mut obs),
         )

@@ -51,6 +51,7 @@ fn missed_periods_do_not_shift_the_predicted_gust() {
             rearm_after_s: None,
             stop: None,
             start_time_unix_ns: None,
+            live_tap: None,
         },
         Some(&mut obs),
     )

@@ -94,6 +94,7 @@ fn verdicts_cross_from_the_predictor_thread_and_are_logged_at_the_tick_they_were
             candump: None,
             rearm_window_s: 0.0,
             clock: Some(Box::new(StallingClock::new(Vec::new(), 16.0))),
+            live_tap: None,
         },
         &mut backend,
         &AtomicBool::new(false),

@@ -58,6 +58,7 @@ fn two_hundred_missed_periods_leave_the_prediction_as_on_the_virtual_clock() {
             rearm_after_s: None,
             stop: None,
             start_time_unix_ns: None,
+            live_tap: None,
         },
         None,
     )
@@ -107,6 +108,7 @@ fn two_hundred_missed_periods_leave_the_prediction_as_on_the_virtual_clock() {
             candump: None,
             rearm_window_s: 0.0,
             clock: Some(Box::new(StallingClock::new(stalls, 8.0))),
+            live_tap: None,
         },
         &mut backend,
         &AtomicBool::new(false),

@@ -8,6 +8,7 @@
 pub mod can_records;
 pub mod columns;
 pub mod foxglove_log;
+pub mod live_tap;
 pub mod logger;
 pub mod messages;
 pub mod reader;
@@ -20,6 +21,7 @@ pub mod writer;
 
 pub use can_records::{RecordError, can_frames_json, decode_can};
 pub use columns::{BLOCK_SCHEMA_NAME, Block, BlockError, Column, Encoding};
+pub use live_tap::{LiveChannel, LiveTap};
 pub use logger::{LogItem, Logger, LoggerHandle};
 pub use messages::{
     MessageRef, SessionMessages, read_messages, read_messages_bytes, read_messages_where,

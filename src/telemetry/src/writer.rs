@@ -7,6 +7,7 @@ use std::path::Path;
 
 use thiserror::Error;
 
+use crate::live_tap::{LiveChannel, LiveTap};
 use crate::schema::{SESSION_SCHEMA_VERSION, Topic};
 
 #[derive(Debug, Error)]
@@ -77,6 +78,9 @@ pub struct SessionWriter {
     last_flush_ns: u64,
     failed: bool,
     origin_ns: u64,
+    /// Every channel as declared, for a live tap attached later.
+    declared: Vec<LiveChannel>,
+    tap: Option<Box<dyn LiveTap>>,
 }
 
 impl std::fmt::Debug for SessionWriter {
@@ -135,28 +139,40 @@ impl SessionWriter {
             .get(crate::schema::SIGNAL_CHANNELS_KEY)
             .map(|c| c.split(',').filter(|n| !n.is_empty()).collect())
             .unwrap_or_default();
+        let mut declared = Vec::with_capacity(Topic::ALL.len());
         for t in Topic::ALL {
-            let (sid, encoding) = if t == Topic::Signals {
+            let (schema_name, schema_encoding, schema_data, encoding) = if t == Topic::Signals {
                 let d = crate::signals::descriptor_set(&signal_channels);
-                let sid = w
-                    .add_schema(t.schema_name(), "protobuf", &d)
-                    .map_err(mcap_err)?;
-                (sid, "protobuf")
+                (t.schema_name(), "protobuf", d, "protobuf")
             } else if blocks && t.is_block() {
-                let sid = w
-                    .add_schema(crate::columns::BLOCK_SCHEMA_NAME, "protobuf", &descriptor)
-                    .map_err(mcap_err)?;
-                (sid, "protobuf")
+                (
+                    crate::columns::BLOCK_SCHEMA_NAME,
+                    "protobuf",
+                    descriptor.clone(),
+                    "protobuf",
+                )
             } else {
-                let sid = w
-                    .add_schema(t.schema_name(), "jsonschema", t.schema().as_bytes())
-                    .map_err(mcap_err)?;
-                (sid, "json")
+                (
+                    t.schema_name(),
+                    "jsonschema",
+                    t.schema().as_bytes().to_vec(),
+                    "json",
+                )
             };
+            let sid = w
+                .add_schema(schema_name, schema_encoding, &schema_data)
+                .map_err(mcap_err)?;
             let cid = w
                 .add_channel(sid, t.name(), encoding, &BTreeMap::new())
                 .map_err(mcap_err)?;
             channels.insert(t, cid);
+            declared.push(LiveChannel {
+                topic: t,
+                message_encoding: encoding,
+                schema_name: schema_name.to_string(),
+                schema_encoding,
+                schema_data,
+            });
         }
         let mut meta = info.entries.clone();
         meta.insert(
@@ -184,7 +200,18 @@ impl SessionWriter {
             last_flush_ns: 0,
             failed: false,
             origin_ns: info.log_time_origin_unix_ns.unwrap_or(0),
+            declared,
+            tap: None,
         })
+    }
+
+    /// Also hands every channel, and from now on every message written, to `tap`.
+    pub fn with_tap(mut self, mut tap: Box<dyn LiveTap>) -> Self {
+        for c in &self.declared {
+            tap.advertise(c);
+        }
+        self.tap = Some(tap);
+        self
     }
 
     fn fail<E>(&mut self, e: E) -> TelemetryError
@@ -236,6 +263,9 @@ impl SessionWriter {
         }
         self.sequence = self.sequence.wrapping_add(1);
         *self.counts.entry(topic).or_default() += 1;
+        if let Some(tap) = self.tap.as_mut() {
+            tap.publish(topic, stamp, data);
+        }
         if topic == Topic::Event
             && let Some(log) = crate::foxglove_log::from_event(stamp, data)
         {
@@ -307,5 +337,65 @@ impl SessionWriter {
             source: e.into_error(),
         })?;
         Ok(self.counts)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::{Arc, Mutex};
+
+    type Seen = Arc<Mutex<(Vec<LiveChannel>, Vec<(Topic, u64, Vec<u8>)>)>>;
+
+    #[derive(Debug)]
+    struct Recording(Seen);
+
+    impl LiveTap for Recording {
+        fn advertise(&mut self, channel: &LiveChannel) {
+            if let Ok(mut s) = self.0.lock() {
+                s.0.push(channel.clone());
+            }
+        }
+        fn publish(&mut self, topic: Topic, log_time_unix_ns: u64, data: &[u8]) {
+            if let Ok(mut s) = self.0.lock() {
+                s.1.push((topic, log_time_unix_ns, data.to_vec()));
+            }
+        }
+    }
+
+    #[test]
+    fn a_tap_sees_every_channel_and_every_message_as_written() {
+        let path = std::env::temp_dir().join(format!("gustrig-tap-{}.mcap", std::process::id()));
+        let seen: Seen = Arc::default();
+        let mut w = SessionWriter::create(&path, &SessionInfo::starting_at(1_000))
+            .expect("writer")
+            .with_tap(Box::new(Recording(seen.clone())));
+        let event = br#"{"tick":3,"event":"plan_complete"}"#;
+        w.write(Topic::Event, 500, event).expect("event");
+        w.write(Topic::PointResult, 600, b"{}").expect("point");
+        let counts = w.finish().expect("finish");
+        let (channels, messages) = &*seen.lock().expect("lock");
+        assert_eq!(channels.len(), Topic::ALL.len());
+        let signals = channels
+            .iter()
+            .find(|c| c.topic == Topic::Signals)
+            .expect("signals channel");
+        assert_eq!(
+            (signals.message_encoding, signals.schema_encoding),
+            ("protobuf", "protobuf")
+        );
+        // The event, its derived Log line, the point: the file's order and log times.
+        let order: Vec<(Topic, u64)> = messages.iter().map(|m| (m.0, m.1)).collect();
+        assert_eq!(
+            order,
+            [
+                (Topic::Event, 1_500),
+                (Topic::Log, 1_500),
+                (Topic::PointResult, 1_600)
+            ]
+        );
+        assert_eq!(messages[0].2, event);
+        assert_eq!(counts.values().sum::<u64>(), 3);
+        let _ = std::fs::remove_file(&path);
     }
 }
