@@ -99,6 +99,7 @@ struct Seen {
     signals_times: Vec<u64>,
     log_lines: Vec<String>,
     stalled_signals: u64,
+    states: Vec<String>,
 }
 
 #[test]
@@ -163,10 +164,18 @@ fn a_foxglove_client_watches_a_real_clock_run_and_a_stalled_one_costs_the_log_no
     let seen = rt.block_on(async {
         let mut a = connect(&addr, None).await;
         let mut b = connect(&addr, Some(4096)).await;
-        let ta = advertised(&mut a, &["/controller/signals", "/controller/log"]).await;
+        let ta = advertised(
+            &mut a,
+            &["/controller/signals", "/controller/log", "/monitor/status"],
+        )
+        .await;
         subscribe(
             &mut a,
-            &[(1, ta["/controller/signals"]), (2, ta["/controller/log"])],
+            &[
+                (1, ta["/controller/signals"]),
+                (2, ta["/controller/log"]),
+                (3, ta["/monitor/status"]),
+            ],
         )
         .await;
         // The stalled client takes everything and then never reads again; `b` stays open
@@ -202,6 +211,13 @@ fn a_foxglove_client_watches_a_real_clock_run_and_a_stalled_one_costs_the_log_no
                         serde_json::from_slice(&bytes[13..]).expect("foxglove.Log json");
                     seen.log_lines
                         .push(v["message"].as_str().expect("message").to_string());
+                }
+                3 => {
+                    let v: serde_json::Value =
+                        serde_json::from_slice(&bytes[13..]).expect("status json");
+                    seen.states
+                        .push(v["state"].as_str().expect("state").to_string());
+                    assert!(v["channels"].as_array().is_some_and(|c| !c.is_empty()));
                 }
                 s => panic!("subscription {s} was never made"),
             }
@@ -242,6 +258,17 @@ fn a_foxglove_client_watches_a_real_clock_run_and_a_stalled_one_costs_the_log_no
         seen.log_lines.iter().any(|l| !l.is_empty()),
         "the Log panel's lines: {:?}",
         seen.log_lines
+    );
+    // The monitor's view, live beside the file's channels (about 32 Hz).
+    assert!(
+        seen.states.len() > 32,
+        "{} status messages",
+        seen.states.len()
+    );
+    assert!(
+        seen.states.iter().any(|s| !s.is_empty()),
+        "{:?}",
+        seen.states
     );
     // The stalled client cost the file nothing: a signals message for every tick logged.
     let summary = gustrig_telemetry::read_summary(&out).expect("session");

@@ -12,6 +12,8 @@ use std::sync::Arc;
 
 use anyhow::{Context as _, anyhow};
 use foxglove::{Context, PartialMetadata, RawChannel, Schema, WebSocketServerHandle};
+use gustrig_session::StatusObserver;
+use gustrig_session::live::LiveStatus;
 use gustrig_telemetry::{LiveChannel, LiveTap, Topic};
 
 /// Loopback only, Foxglove's default port: the app's "Open connection" finds it as is.
@@ -25,7 +27,37 @@ const BACKLOG_MESSAGES: usize = 1024;
 #[derive(Debug)]
 pub struct LiveServer {
     _handle: WebSocketServerHandle,
+    ctx: Arc<Context>,
     pub addr: SocketAddr,
+}
+
+/// The topic of the monitor's view, live only (a file has the records it is derived from).
+pub const STATUS_TOPIC: &str = "/monitor/status";
+
+impl LiveServer {
+    /// The real-clock shell's status, as `gustrig monitor --once --json` prints it, on
+    /// [`STATUS_TOPIC`] (JSON, `schema`), stamped when published (some milliseconds after
+    /// the tick it describes, which the message's `tick` and `time_s` name).
+    pub fn status_observer(
+        &self,
+        schema: &'static str,
+        to_json: fn(&LiveStatus) -> Vec<u8>,
+    ) -> anyhow::Result<StatusObserver> {
+        let ch = self
+            .ctx
+            .channel_builder(STATUS_TOPIC)
+            .message_encoding("json")
+            .schema(Schema::new(
+                "gustrig.MonitorStatus",
+                "jsonschema",
+                schema.as_bytes(),
+            ))
+            .build_raw()
+            .with_context(|| format!("{STATUS_TOPIC}: the channel could not be made"))?;
+        Ok(StatusObserver(Box::new(move |s: &LiveStatus| {
+            ch.log(&to_json(s));
+        })))
+    }
 }
 
 #[derive(Debug)]
@@ -94,12 +126,13 @@ pub fn start(addr: SocketAddr) -> anyhow::Result<Started> {
         .with_context(|| format!("--foxglove {addr}: the WebSocket server did not start"))?;
     let bound = SocketAddr::new(addr.ip(), handle.port());
     let tap = Tap {
-        ctx,
+        ctx: ctx.clone(),
         channels: BTreeMap::new(),
     };
     Ok((
         LiveServer {
             _handle: handle,
+            ctx,
             addr: bound,
         },
         Box::new(tap),

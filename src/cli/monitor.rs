@@ -92,6 +92,14 @@ fn status_json(s: &LiveStatus) -> serde_json::Value {
     })
 }
 
+/// [`status_json`] as bytes, for the live Foxglove view's `/monitor/status`.
+pub fn status_json_bytes(s: &LiveStatus) -> Vec<u8> {
+    status_json(s).to_string().into_bytes()
+}
+
+/// The JSON schema of [`status_json`]; `tests` below checks a status against it.
+pub const STATUS_SCHEMA: &str = r#"{"type":"object","description":"the run as gustrig monitor shows it: state, point, progress, per-channel value, 1 s RMS and prediction (SI; null where a value does not exist)","additionalProperties":false,"properties":{"tick":{"type":"integer"},"time_s":{"type":"number","description":"tick time since the run's start"},"state":{"type":"string"},"phase":{"type":"string"},"point":{"type":"integer"},"points":{"type":"integer"},"label":{"type":"string"},"progress_fraction":{"type":["number","null"]},"eta_s":{"type":["number","null"]},"airspeed_mps":{"type":["number","null"]},"target_airspeed_mps":{"type":["number","null"]},"gust_frequency_hz":{"type":["number","null"]},"recording":{"type":"boolean"},"prompt_waiting":{"type":"boolean"},"trip":{"type":"string","description":"empty unless tripped"},"channels":{"type":"array","items":{"type":"object","additionalProperties":false,"properties":{"name":{"type":"string","description":"the rig's channel name, ending in its SI unit"},"value":{"type":["number","null"]},"rms_1s":{"type":["number","null"]},"predicted":{"type":["number","null"]},"predicted_rms_1s":{"type":["number","null"]}},"required":["name","value","rms_1s","predicted","predicted_rms_1s"]}},"clearance":{"type":["object","null"],"additionalProperties":false,"description":"the live flutter clearance's latest analysed step","properties":{"step":{"type":"integer"},"airspeed_mps":{"type":["number","null"]},"predicted_flutter_speed_mps":{"type":["number","null"]},"predicted_flutter_speed_lower_mps":{"type":["number","null"]},"damping_trend_flutter_speed_mps":{"type":["number","null"]},"model_flutter_speed_mps":{"type":["number","null"]},"updated_model_flutter_speed_mps":{"type":["number","null"]},"updated_model_flutter_speed_lower_mps":{"type":["number","null"]},"speed_limit_mps":{"type":["number","null"]},"min_damping_ratio":{"type":["number","null"]},"decision":{"type":"string"}},"required":["step","airspeed_mps","predicted_flutter_speed_mps","predicted_flutter_speed_lower_mps","damping_trend_flutter_speed_mps","model_flutter_speed_mps","updated_model_flutter_speed_mps","updated_model_flutter_speed_lower_mps","speed_limit_mps","min_damping_ratio","decision"]}},"required":["tick","time_s","state","phase","point","points","label","progress_fraction","eta_s","airspeed_mps","target_airspeed_mps","gust_frequency_hz","recording","prompt_waiting","trip","channels","clearance"]}"#;
+
 /// The live flutter clearance's latest step (null before the first one is analysed).
 fn clearance_json(s: &LiveStatus) -> serde_json::Value {
     if s.clearance_step == u32::MAX {
@@ -398,6 +406,64 @@ mod tests {
                 && (w[2] == b'-' || w[2] == b'+' || w[2].is_ascii_digit())),
             "{text}"
         );
+    }
+
+    /// Every key the status has is declared, every required key is there, and the types
+    /// agree, for the status object, its channels and its clearance block.
+    fn conforms(v: &serde_json::Value, schema: &serde_json::Value, at: &str) {
+        let props = schema["properties"].as_object().expect("properties");
+        let obj = v
+            .as_object()
+            .unwrap_or_else(|| panic!("{at}: not an object"));
+        for k in obj.keys() {
+            assert!(props.contains_key(k), "{at}.{k} is not in the schema");
+        }
+        for r in schema["required"].as_array().expect("required") {
+            let r = r.as_str().expect("name");
+            assert!(obj.contains_key(r), "{at}.{r} is required");
+        }
+        for (k, val) in obj {
+            let p = &props[k];
+            let types: Vec<&str> = match &p["type"] {
+                serde_json::Value::String(t) => vec![t.as_str()],
+                serde_json::Value::Array(ts) => ts.iter().filter_map(|t| t.as_str()).collect(),
+                _ => panic!("{at}.{k}: no type"),
+            };
+            let ok = match val {
+                serde_json::Value::Null => types.contains(&"null"),
+                serde_json::Value::Bool(_) => types.contains(&"boolean"),
+                serde_json::Value::Number(n) => {
+                    types.contains(&"number") || (types.contains(&"integer") && n.is_u64())
+                }
+                serde_json::Value::String(_) => types.contains(&"string"),
+                serde_json::Value::Array(items) => {
+                    for (i, it) in items.iter().enumerate() {
+                        conforms(it, &p["items"], &format!("{at}.{k}[{i}]"));
+                    }
+                    types.contains(&"array")
+                }
+                serde_json::Value::Object(_) => {
+                    conforms(val, p, &format!("{at}.{k}"));
+                    types.contains(&"object")
+                }
+            };
+            assert!(ok, "{at}.{k} = {val} against {types:?}");
+        }
+    }
+
+    #[test]
+    fn the_live_status_matches_its_schema() {
+        let schema: serde_json::Value = serde_json::from_str(STATUS_SCHEMA).expect("schema");
+        let mut s = LiveStatus::default();
+        conforms(&status_json(&s), &schema, "status");
+        s.values[0] = 1e-3;
+        s.clearance_step = 2;
+        s.clearance_airspeed_mps = 26.0;
+        s.set_clearance_decision("step");
+        let bytes = status_json_bytes(&s);
+        let v: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
+        conforms(&v, &schema, "status");
+        assert!(v["clearance"].is_object());
     }
 
     #[test]

@@ -328,7 +328,15 @@ fn run_real(a: &RunArgs, cfg: &RigConfig, plan: &TestPlan) -> CmdResult {
         )));
     };
     let limits = limits_for(cfg, plan, a.no_flutter_check)?;
-    let (_live, live_tap) = foxglove_server(a)?.unzip();
+    let (live, live_tap) = foxglove_server(a)?.unzip();
+    let status_observer = live.as_ref().and_then(|s| {
+        s.status_observer(
+            crate::monitor::STATUS_SCHEMA,
+            crate::monitor::status_json_bytes,
+        )
+        .map_err(|e| eprintln!("foxglove: no live status: {e:#}"))
+        .ok()
+    });
     let rt = &cfg.realtime;
     let knobs = gustrig_session::rt_knobs::KnobRequest {
         sched_fifo_priority: rt.sched_fifo_priority,
@@ -356,6 +364,7 @@ fn run_real(a: &RunArgs, cfg: &RigConfig, plan: &TestPlan) -> CmdResult {
         rearm_window_s: a.rearm_window_s,
         clock: None,
         live_tap,
+        status_observer,
     };
     if !a.no_live {
         eprintln!(

@@ -37,6 +37,7 @@ pub use session_file::{
     ReadError, SessionItem, Unpacker, read_session, read_session_records, unpack_session,
     visit_session_items,
 };
+pub use shell::StatusObserver;
 pub use virtual_runner::{
     Outcome, RunSpec, TickObserver, max_rig_time_s, predictor_for, run_virtual,
 };

@@ -55,6 +55,8 @@ pub struct RealtimeSpec<'a> {
     /// A live viewer's copy of everything logged (the binary's Foxglove server): fed by the
     /// logger task on the shell, never by the loop thread.
     pub live_tap: Option<Box<dyn gustrig_telemetry::LiveTap>>,
+    /// The live status as it changes, for the same viewer (the monitor's view).
+    pub status_observer: Option<crate::shell::StatusObserver>,
 }
 
 /// Lateness of the loop's wake-ups: a fixed histogram (10 µs bins up to 100 ms), so
@@ -214,6 +216,7 @@ pub fn run_realtime(
         iface: spec.backend_name.clone(),
         origin_unix_ns,
         operator: operator_cmd.clone(),
+        status_observer: spec.status_observer,
     })?;
     let h = feed.log.clone();
     attach_session_files(&h, spec.rig_text, spec.plan_text);

@@ -30,6 +30,16 @@ type Counts = std::collections::BTreeMap<Topic, u64>;
 /// about once per control tick.
 const REQUEST_POLL: Duration = Duration::from_millis(4);
 
+/// Sees the live status each time it changes (about 32 Hz), on the shell's runtime: the
+/// binary's Foxglove server publishes it beside the file's channels.
+pub struct StatusObserver(pub Box<dyn FnMut(&LiveStatus) + Send>);
+
+impl std::fmt::Debug for StatusObserver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("StatusObserver")
+    }
+}
+
 #[derive(Debug)]
 pub(crate) struct ShellSpec {
     pub writer: SessionWriter,
@@ -43,6 +53,7 @@ pub(crate) struct ShellSpec {
     pub origin_unix_ns: u64,
     /// Where a monitor's request is handed to the loop (`live::command_code`).
     pub operator: Arc<AtomicU8>,
+    pub status_observer: Option<StatusObserver>,
 }
 
 /// Something for the operator: published to monitors and, for prompts, printed.
@@ -133,6 +144,15 @@ impl Shell {
                     };
                     let log = tokio::task::spawn_local(log_task);
                     let terminal = tokio::task::spawn_local(terminal(status_rx.clone()));
+                    let observer = spec.status_observer.map(|mut o| {
+                        let mut rx = status_rx.clone();
+                        tokio::task::spawn_local(async move {
+                            while rx.changed().await.is_ok() {
+                                let s = *rx.borrow_and_update();
+                                (o.0)(&s);
+                            }
+                        })
+                    });
                     let operator = tokio::task::spawn_local(operator_side(
                         live,
                         status_rx,
@@ -147,6 +167,9 @@ impl Shell {
                     };
                     let _ = terminal.await;
                     let _ = operator.await;
+                    if let Some(o) = observer {
+                        let _ = o.await;
+                    }
                     if let Some(c) = capture {
                         let _ = c.await;
                     }
@@ -384,6 +407,7 @@ mod tests {
             iface: "vcan9".into(),
             origin_unix_ns: 0,
             operator: operator.clone(),
+            status_observer: None,
         };
         let (shell, feed) = Shell::start(spec("a.mcap")).expect("shell");
         let second = Shell::start(spec("b.mcap"));

@@ -95,6 +95,7 @@ fn verdicts_cross_from_the_predictor_thread_and_are_logged_at_the_tick_they_were
             rearm_window_s: 0.0,
             clock: Some(Box::new(StallingClock::new(Vec::new(), 16.0))),
             live_tap: None,
+            status_observer: None,
         },
         &mut backend,
         &AtomicBool::new(false),

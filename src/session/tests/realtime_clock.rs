@@ -109,6 +109,7 @@ fn two_hundred_missed_periods_leave_the_prediction_as_on_the_virtual_clock() {
             rearm_window_s: 0.0,
             clock: Some(Box::new(StallingClock::new(stalls, 8.0))),
             live_tap: None,
+            status_observer: None,
         },
         &mut backend,
         &AtomicBool::new(false),
