@@ -559,6 +559,19 @@ fn merge_rejects_missing_duplicate_and_foreign_shards() {
         2,
         "cases missing (case 1)",
     );
+    // A shard that never ran is a gap the merge names, in the form a job array takes.
+    fails_with(
+        &[
+            "study",
+            "merge",
+            s(&s0),
+            s(&root.join("never-ran")),
+            "--out",
+            s(&out),
+        ],
+        2,
+        "missing shards of 2: 1 (resubmit them: sbatch --array=1 array.sbatch)",
+    );
     fails_with(
         &["study", "merge", s(&s0), s(&s1), s(&s1), "--out", s(&out)],
         2,
@@ -825,4 +838,91 @@ fn shard_auto_reads_the_scheduler_environment() {
         "{}",
         String::from_utf8_lossy(&o.stderr)
     );
+}
+
+/// `--emit slurm`: the array script run as Slurm runs it (bash, `SLURM_ARRAY_TASK_ID` set) for
+/// each index, a retried task skipping its complete output, a merge before the last shard
+/// naming the index to resubmit, and the merge job's output equal to the unsharded run.
+/// (CI also submits these scripts to a real single-node Slurm: `tools/slurm_campaign_check.sh`.)
+#[test]
+fn emitted_slurm_scripts_run_the_campaign_and_retry_idempotently() {
+    let root = scratch("study-emit");
+    let args = [
+        "--frequency-list-hz",
+        "5,10,15",
+        "--settle-s",
+        "0.5",
+        "--record-s",
+        "0.5",
+    ];
+    let full = root.join("full");
+    study("nonlinearity", &full, &args);
+    let camp = root.join("campaign");
+    let mut a = vec![
+        "study",
+        "nonlinearity",
+        "--rig",
+        RIG,
+        "--emit",
+        "slurm",
+        "--shards",
+        "3",
+        "--threads",
+        "1",
+        "--out",
+        s(&camp),
+    ];
+    a.extend_from_slice(&args);
+    let o = gustrig(&a);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let said = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(said.contains("submit with: bash"), "{said}");
+    let slurm = camp.join("slurm");
+    let task = |i: usize| {
+        std::process::Command::new("bash")
+            .arg(slurm.join("array.sbatch"))
+            .env("SLURM_ARRAY_TASK_ID", i.to_string())
+            .output()
+            .expect("bash")
+    };
+    let bash = |script: &str| {
+        std::process::Command::new("bash")
+            .arg(slurm.join(script))
+            .output()
+            .expect("bash")
+    };
+    for i in 0..2 {
+        let o = task(i);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    // The merge job before shard 2 has run: it names the index to resubmit.
+    let o = bash("merge.sbatch");
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("sbatch --array=2 array.sbatch"), "{err}");
+    // A retry of a finished shard skips it; the missing one runs.
+    let o = task(1);
+    assert!(o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("already complete"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    let o = task(2);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = bash("merge.sbatch");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let merged = camp.join("merged");
+    for f in files_of(&full) {
+        let name = f.file_name().expect("name");
+        assert!(
+            std::fs::read(&f).expect("full") == std::fs::read(merged.join(name)).expect("merged"),
+            "{} differs",
+            name.to_string_lossy()
+        );
+    }
+    // --emit needs --shards, and not --shard.
+    let mut bad = a.clone();
+    bad.retain(|x| *x != "--shards" && *x != "3");
+    fails_with(&bad, 2, "--shards");
 }

@@ -138,9 +138,16 @@ pub struct RunArgs {
     /// Indexed Job's JOB_COMPLETION_INDEX with JOB_COMPLETIONS).
     #[arg(long, value_name = "I/N|auto", value_parser = parse_shard)]
     pub shard: Option<Shard>,
-    /// Worker threads (default: one per core).
+    /// Worker threads (default: one per core; with --emit, the CPUs each task asks for).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// Write the campaign as scheduler jobs under --out instead of running it: a Slurm job
+    /// array with a merge job afterok on it (`submit.sh`), or a Kubernetes Indexed Job.
+    #[arg(long, value_enum, requires = "shards", conflicts_with = "shard")]
+    pub emit: Option<super::emit::Emit>,
+    /// Array tasks the campaign is split into (with --emit).
+    #[arg(long, value_name = "N", requires = "emit")]
+    pub shards: Option<usize>,
 }
 
 #[derive(Debug, Args)]

@@ -5,6 +5,7 @@
 
 mod args;
 mod cases;
+mod emit;
 mod findings;
 mod paper;
 mod record;
@@ -40,6 +41,15 @@ pub fn run(c: StudyCommand) -> CmdResult {
     };
     let threads = check_threads(run.threads)?;
     let (spec, ctx) = build(&c, &run.rig, run.damping)?;
+    if let (Some(e), Some(n)) = (run.emit, run.shards) {
+        return emit_campaign(&spec, run, e, n);
+    }
+    if let Some(s) = run.shard
+        && let Some(done) = complete_shard(&run.out, &spec, s)
+    {
+        println!("{done}");
+        return Ok(());
+    }
     let all = spec.cases();
     let mine: Vec<(usize, Case)> = all
         .into_iter()
@@ -58,6 +68,55 @@ pub fn run(c: StudyCommand) -> CmdResult {
     .map_err(runtime)?;
     report(&file, &summary, &run.out, wall_s, mine.len(), run.threads);
     finish(&file)
+}
+
+/// `--emit`: the scripts, and the line that submits them.
+fn emit_campaign(spec: &Spec, run: &RunArgs, e: emit::Emit, shards: usize) -> CmdResult {
+    create_dir(&run.out)?;
+    let abs = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    let args: Vec<std::ffi::OsString> = std::env::args_os().skip(1).collect();
+    let study_id = spec.study_id();
+    let c = emit::Campaign {
+        exe: std::env::current_exe()
+            .map(|p| abs(&p))
+            .map_err(|e| runtime(anyhow!("--emit: this program's path: {e}")))?,
+        workdir: std::env::current_dir()
+            .map_err(|e| runtime(anyhow!("--emit: the working directory: {e}")))?,
+        args: &args,
+        kind: spec.study.kind(),
+        study_id: &study_id,
+        shards,
+        out: abs(&run.out),
+        threads: run.threads,
+    };
+    let submit = emit::write(&c, e).map_err(bad_input)?;
+    println!(
+        "study {} ({}): {shards} shards written as {e:?} jobs under {}
+  submit with: {submit}",
+        c.kind,
+        study_id,
+        c.out.display()
+    );
+    Ok(())
+}
+
+/// A retried shard whose complete output is already there (same study, same shard, every
+/// case it owns, none failed) is not run again: the reason, or None to run it.
+fn complete_shard(out: &Path, spec: &Spec, s: record::Shard) -> Option<String> {
+    let f = record::read(out).ok()?;
+    let owned = (0..f.total_cases).filter(|i| s.owns(*i)).count();
+    (f.study_id == spec.study_id()
+        && f.shard == Some(s)
+        && f.cases.len() == owned
+        && f.failed().is_empty())
+    .then(|| {
+        format!(
+            "study {}: shard {s} of study {} is already complete in {} ({owned} cases); skipped              (remove the directory to run it again)",
+            spec.study.kind(),
+            f.study_id,
+            out.display()
+        )
+    })
 }
 
 /// The spec and run context of a study command: the rig is read here and nowhere later.
@@ -158,7 +217,24 @@ fn merge(a: MergeArgs) -> CmdResult {
                 a.out.display()
             )));
         }
+        // A shard that never ran (or died before writing) is a gap the merge names, so
+        // the array's merge job says which indices to resubmit.
+        if !d.join(record::CASES_FILE).exists() {
+            eprintln!(
+                "study merge: {}: no {} (a shard that did not run or finish)",
+                d.display(),
+                record::CASES_FILE
+            );
+            continue;
+        }
         inputs.push((d.clone(), record::read(d).map_err(bad_input)?));
+    }
+    if inputs.is_empty() {
+        return Err(bad_input(anyhow!(
+            "study merge: none of the {} directories holds a {} (expected the --out directories of `gustrig study --shard` runs)",
+            a.dirs.len(),
+            record::CASES_FILE
+        )));
     }
     let merged = record::merge(inputs).map_err(bad_input)?;
     create_dir(&a.out)?;
@@ -254,6 +330,8 @@ pub fn bench(rig: &Path, threads: Option<usize>, as_json: bool) -> CmdResult {
             out: PathBuf::new(),
             shard: None,
             threads,
+            emit: None,
+            shards: None,
         },
         harmonic: defaults.harmonic,
     };

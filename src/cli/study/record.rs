@@ -307,8 +307,20 @@ pub fn merge(inputs: Vec<(PathBuf, CasesFile)>) -> anyhow::Result<CasesFile> {
             .iter()
             .map(|(_, f)| f.shard.map_or("complete".to_string(), |s| s.to_string()))
             .collect();
+        // The shards to run again, in the form a job array takes (`--array=3,7`).
+        let again = inputs.iter().find_map(|(_, f)| f.shard).map(|s| {
+            let idx: std::collections::BTreeSet<usize> =
+                missing.iter().map(|i| i % s.count).collect();
+            let list: Vec<String> = idx.iter().map(|i| i.to_string()).collect();
+            format!(
+                "; missing shards of {}: {} (resubmit them: sbatch --array={} array.sbatch)",
+                s.count,
+                list.join(", "),
+                list.join(",")
+            )
+        });
         return Err(anyhow!(
-            "{} of {} cases missing (case {}{}); shards given: {}",
+            "{} of {} cases missing (case {}{}); shards given: {}{}",
             missing.len(),
             first.total_cases,
             shown.join(", "),
@@ -317,7 +329,8 @@ pub fn merge(inputs: Vec<(PathBuf, CasesFile)>) -> anyhow::Result<CasesFile> {
             } else {
                 ""
             },
-            given.join(", ")
+            given.join(", "),
+            again.unwrap_or_default()
         ));
     }
     let cases = owner.into_values().map(|(_, c)| c).collect();
