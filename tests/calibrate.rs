@@ -89,6 +89,31 @@ fn the_probe_dwells_recover_the_truth_generator_and_the_file_loads() {
         session.to_str().expect("utf8"),
         "--force",
     ]));
+    // The report checks the session's probe against the rig file it ran with: the generator
+    // is 10 % stronger than that file says, many σ on every dwell.
+    let report = dir.join("report");
+    ok(&gustrig(&[
+        "report",
+        session.to_str().expect("utf8"),
+        "--out",
+        report.to_str().expect("utf8"),
+    ]));
+    let index = std::fs::read_to_string(report.join("index.html")).expect("index");
+    assert!(index.contains("Gust calibration check"), "{index}");
+    assert!(index.contains("differ by up to +"), "{index}");
+    let csv = std::fs::read_to_string(report.join("gust-calibration.csv")).expect("csv");
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().expect("number")).collect())
+        .collect();
+    assert_eq!(rows.len(), 32, "{csv}");
+    // a1 is 1.1 times the file's within the 2 % the calibration test holds below.
+    assert!(
+        rows.iter().all(|r| (r[2] / r[4] - 1.1).abs() < 0.022),
+        "{csv}"
+    );
+    assert!(report.join("gust-calibration.svg").is_file());
     let out = dir.join("calibrated.toml");
     let _ = std::fs::remove_file(&out);
     let j: Value = serde_json::from_str(&ok(&gustrig(&[

@@ -2,7 +2,7 @@
 //! calibration from gust-probe dwells.
 
 mod gust;
-mod harmonics;
+pub(crate) mod harmonics;
 mod model;
 mod rig_text;
 

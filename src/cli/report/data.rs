@@ -80,7 +80,16 @@ pub struct Session {
     /// The run's trips (tick, sentence, the tick of the re-arm that followed), in order: a
     /// trip not re-armed ended the run, and the report says at the top that it is partial.
     pub trips: Vec<(u64, String, Option<u64>)>,
+    /// Per segment, the recording ticks with a turning cylinder and a fresh gust-probe sample:
+    /// (cylinder angle rad, probe rad, airspeed m/s, gust frequency Hz), for the calibration
+    /// check (typed blocks only: sessions from v3 on).
+    pub probe: BTreeMap<u32, Vec<[f64; 4]>>,
+    /// The session's own rig file, when the report needs it (a clearance, probe dwells).
+    pub rig: Option<gustrig_config::RigConfig>,
 }
+
+/// The gust probe's record channel (CHANNELS order).
+pub const PROBE: usize = 5;
 
 #[derive(Deserialize)]
 struct Tick {
@@ -110,6 +119,7 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
     let mut clearance = Vec::new();
     let mut trips: Vec<(u64, String)> = Vec::new();
     let mut rearms: Vec<u64> = Vec::new();
+    let mut probe: BTreeMap<u32, Vec<[f64; 4]>> = BTreeMap::new();
     let (tick_t, pred_t, res_t, clear_t, event_t) = (
         Topic::Tick.name(),
         Topic::Prediction.name(),
@@ -132,6 +142,21 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
                 SessionItem::Tick(r) => {
                     if r.recording {
                         ticks.push((r.tick, r.segment, first_n(&r.values), r.gust_frequency_hz));
+                        // The probe's sample and the cylinder angle answer the same SYNC; a
+                        // stale sample (a late frame) is not this angle's.
+                        let p = r.values[PROBE];
+                        if r.gust_frequency_hz > 0.0
+                            && r.sample_age_ticks[PROBE] <= 1
+                            && p.is_finite()
+                            && r.cylinder_angle_rad.is_finite()
+                        {
+                            probe.entry(r.segment).or_default().push([
+                                r.cylinder_angle_rad,
+                                p,
+                                r.airspeed_mps,
+                                r.gust_frequency_hz,
+                            ]);
+                        }
                     }
                     return;
                 }
@@ -233,12 +258,14 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
             }
         })
         .collect();
-    // Read again for the rig file only when the margin fit needs its density.
-    let air_density_kg_per_m3 = if clearance.is_empty() {
-        1.225
+    // The rig file only when a figure needs it: the margin fit's density, the probe's
+    // calibration check.
+    let rig = if clearance.is_empty() && probe.is_empty() {
+        None
     } else {
-        air_density(path).unwrap_or(1.225)
+        session_rig(path)
     };
+    let air_density_kg_per_m3 = rig.as_ref().map_or(1.225, |c| c.aero.air_density_kg_per_m3);
     Ok(Session {
         points,
         sample_rate_hz,
@@ -247,16 +274,15 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
         clearance,
         air_density_kg_per_m3,
         trips,
+        probe,
+        rig,
     })
 }
 
-/// The air density of the session's attached rig file.
-fn air_density(path: &Path) -> Option<f64> {
-    let s = gustrig_session::read_session(path).ok()?;
-    let (_, text) = s.attachments.iter().find(|(n, _)| n == "rig.toml")?;
-    let cfg = gustrig_config::RigConfig::from_toml_str(&String::from_utf8_lossy(text), "rig.toml")
-        .ok()?;
-    Some(cfg.aero.air_density_kg_per_m3)
+/// The session's attached rig file (through the summary's index: no chunk is read again).
+fn session_rig(path: &Path) -> Option<gustrig_config::RigConfig> {
+    let text = gustrig_telemetry::read_attachment(path, "rig.toml").ok()??;
+    gustrig_config::RigConfig::from_toml_str(&String::from_utf8_lossy(&text), "rig.toml").ok()
 }
 
 fn first_n(v: &[f64]) -> [f64; N] {

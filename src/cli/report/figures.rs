@@ -57,6 +57,7 @@ pub fn build(s: &Session) -> Vec<Built> {
         &s.clearance,
         s.air_density_kg_per_m3,
     ));
+    out.extend(super::gust_cal::figures(s));
     out
 }
 

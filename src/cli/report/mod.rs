@@ -8,6 +8,7 @@ mod data;
 pub mod figure;
 mod figures;
 mod flutter;
+mod gust_cal;
 mod html;
 
 use std::io::{IsTerminal, Write};

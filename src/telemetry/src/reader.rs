@@ -46,6 +46,43 @@ pub fn read_summary(path: &Path) -> Result<SessionSummary, TelemetryError> {
     read_summary_bytes(&bytes, &p)
 }
 
+/// One attachment's bytes (None when the file has no attachment of that name), through the
+/// summary's attachment index when the file has one, so a report needs the rig file of an
+/// hour-long session without decompressing its chunks; a file without a summary (recovered,
+/// cut off) is walked instead.
+pub fn read_attachment(path: &Path, name: &str) -> Result<Option<Vec<u8>>, TelemetryError> {
+    let p = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| TelemetryError::Io {
+        path: p.clone(),
+        source,
+    })?;
+    if let Ok(Some(summary)) = mcap::Summary::read(&bytes)
+        && !summary.attachment_indexes.is_empty()
+    {
+        if let Some(index) = summary.attachment_indexes.iter().find(|a| a.name == name) {
+            return mcap::read::attachment(&bytes, index)
+                .map(|a| Some(a.data.into_owned()))
+                .map_err(|source| TelemetryError::Mcap { path: p, source });
+        }
+        return Ok(None);
+    }
+    let mut found = None;
+    scan::scan(
+        &bytes,
+        &mut |item| {
+            if let Item::Attachment { header, data } = item
+                && header.name == name
+                && found.is_none()
+            {
+                found = Some(data.into_owned());
+            }
+        },
+        &mut |_, _| {},
+    )
+    .map_err(|_| TelemetryError::NotMcap { path: p })?;
+    Ok(found)
+}
+
 struct SchemaInfo {
     name: String,
     encoding: String,
