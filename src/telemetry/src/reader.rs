@@ -168,3 +168,41 @@ pub fn read_summary_bytes(bytes: &[u8], name: &str) -> Result<SessionSummary, Te
         metadata,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::writer::{SessionInfo, SessionWriter};
+
+    #[test]
+    fn one_attachment_is_read_through_the_index_or_the_walk() {
+        let path = std::env::temp_dir().join(format!("gustrig-att-{}.mcap", std::process::id()));
+        let mut w = SessionWriter::create(&path, &SessionInfo::default()).expect("writer");
+        w.attach("rig.toml", "application/toml", b"[rig]\n").expect("attach");
+        w.attach("plan.toml", "application/toml", b"[plan]\n").expect("attach");
+        w.finish().expect("finish");
+        assert_eq!(
+            read_attachment(&path, "plan.toml").expect("read"),
+            Some(b"[plan]\n".to_vec())
+        );
+        assert_eq!(read_attachment(&path, "dbc").expect("read"), None);
+        // Without its summary (a file cut off after the attachments) the walk finds it.
+        let bytes = std::fs::read(&path).expect("bytes");
+        let summary = mcap::Summary::read(&bytes).expect("summary").expect("has one");
+        assert!(!summary.attachment_indexes.is_empty());
+        let cut = path.with_extension("cut.mcap");
+        let end = summary
+            .attachment_indexes
+            .iter()
+            .map(|a| a.offset + a.length)
+            .max()
+            .expect("end") as usize;
+        std::fs::write(&cut, &bytes[..end]).expect("cut");
+        assert_eq!(
+            read_attachment(&cut, "rig.toml").expect("walked"),
+            Some(b"[rig]\n".to_vec())
+        );
+        let _ = std::fs::remove_file(&path);
+        let _ = std::fs::remove_file(&cut);
+    }
+}
