@@ -78,6 +78,45 @@ fn finite_points(s: &Series, log_y: bool) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// An axis label: plain decimals with as many places as the step between labels needs
+/// (0.25, 1.80, 120) while the magnitude reads well so; engineering notation (exponent a
+/// multiple of three: 12.5e-6, 3.20e6) beyond, with three significant digits.
+fn tick_label(v: f64, step: f64) -> String {
+    if !v.is_finite() {
+        return String::new();
+    }
+    let step = step.abs();
+    let big = v.abs().max(step);
+    if v == 0.0 || (1e-3..1e5).contains(&big) {
+        // The axis steps by 1, 2 or 5 times a power of ten near `step`: its places.
+        let places = if step > 0.0 && step.is_finite() {
+            let decade = 10f64.powf(step.log10().floor());
+            let nice = [5.0, 2.0, 1.0]
+                .into_iter()
+                .map(|m| m * decade)
+                .find(|n| *n <= step * (1.0 + 1e-9))
+                .unwrap_or(decade);
+            (-(nice.log10().floor())).clamp(0.0, 6.0) as usize
+        } else {
+            2
+        };
+        let s = format!("{v:.places$}");
+        return if s
+            .trim_start_matches('-')
+            .chars()
+            .all(|c| c == '0' || c == '.')
+        {
+            "0".into()
+        } else {
+            s
+        };
+    }
+    let exp = (v.abs().log10().floor() / 3.0).floor() as i32 * 3;
+    let mantissa = v / 10f64.powi(exp);
+    let places = 2usize.saturating_sub(mantissa.abs().log10().floor().max(0.0) as usize);
+    format!("{mantissa:.places$}e{exp}")
+}
+
 /// A non-empty range covering `v`, padded so flat data still gets an axis.
 fn range(v: impl Iterator<Item = f64>, pad_frac: f64) -> (f64, f64) {
     let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
@@ -115,14 +154,20 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
             .y_label_area_size(72)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(e)?;
-        let log_fmt = |v: &f64| format!("1e{v:.1}");
-        let lin_fmt = |v: &f64| format!("{v:.3e}");
+        // About ten labels per axis: decimals from the step between them.
+        let step = (y1 - y0) / 10.0;
+        let x_step = (x1 - x0) / 10.0;
+        // Log axes are labelled at decades: each label its own step.
+        let log_fmt = |v: &f64| tick_label(10f64.powf(*v), 10f64.powf(*v));
+        let lin_fmt = |v: &f64| tick_label(*v, step);
+        let x_fmt = |v: &f64| tick_label(*v, x_step);
         let y_fmt: &dyn Fn(&f64) -> String = if panel.log_y { &log_fmt } else { &lin_fmt };
         chart
             .configure_mesh()
             .x_desc(panel.x_label.as_str())
             .y_desc(panel.y_label.as_str())
             .y_label_formatter(y_fmt)
+            .x_label_formatter(&x_fmt)
             .label_style(("sans-serif", 12))
             .draw()
             .map_err(e)?;
@@ -193,4 +238,23 @@ pub fn wide_csv(fig: &Figure, x_name: &str) -> String {
         out.push('\n');
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tick_label;
+
+    #[test]
+    fn tick_labels_read_as_numbers_not_exponents() {
+        assert_eq!(tick_label(1.8, 0.2), "1.8");
+        assert_eq!(tick_label(1.75, 0.05), "1.75");
+        assert_eq!(tick_label(0.004, 0.00088), "0.0040");
+        assert_eq!(tick_label(120.0, 20.0), "120");
+        assert_eq!(tick_label(0.0, 0.05), "0");
+        assert_eq!(tick_label(-0.004, 0.001), "-0.004");
+        assert_eq!(tick_label(2.5e-5, 5e-6), "25.0e-6");
+        assert_eq!(tick_label(3.2e6, 1e5), "3.20e6");
+        assert_eq!(tick_label(-1.5e-7, 1e-8), "-150e-9");
+        assert_eq!(tick_label(f64::NAN, 1.0), "");
+    }
 }

@@ -178,8 +178,10 @@ mod tests {
     fn one_attachment_is_read_through_the_index_or_the_walk() {
         let path = std::env::temp_dir().join(format!("gustrig-att-{}.mcap", std::process::id()));
         let mut w = SessionWriter::create(&path, &SessionInfo::default()).expect("writer");
-        w.attach("rig.toml", "application/toml", b"[rig]\n").expect("attach");
-        w.attach("plan.toml", "application/toml", b"[plan]\n").expect("attach");
+        w.attach("rig.toml", "application/toml", b"[rig]\n")
+            .expect("attach");
+        w.attach("plan.toml", "application/toml", b"[plan]\n")
+            .expect("attach");
         w.finish().expect("finish");
         assert_eq!(
             read_attachment(&path, "plan.toml").expect("read"),
@@ -188,7 +190,9 @@ mod tests {
         assert_eq!(read_attachment(&path, "dbc").expect("read"), None);
         // Without its summary (a file cut off after the attachments) the walk finds it.
         let bytes = std::fs::read(&path).expect("bytes");
-        let summary = mcap::Summary::read(&bytes).expect("summary").expect("has one");
+        let summary = mcap::Summary::read(&bytes)
+            .expect("summary")
+            .expect("has one");
         assert!(!summary.attachment_indexes.is_empty());
         let cut = path.with_extension("cut.mcap");
         let end = summary
