@@ -55,6 +55,9 @@ const COLOURS: [RGBColor; 7] = [
 
 const WIDTH: u32 = 1000;
 const PANEL_HEIGHT: u32 = 240;
+/// The legend's column right of each panel's plot: a legend inside covers the data (the
+/// last point of every panel, where the sweep and the highest frequency sit).
+const LEGEND_WIDTH: u32 = 150;
 
 impl Figure {
     /// Writes `<stem>.png` and `<stem>.svg` into `dir`.
@@ -79,42 +82,51 @@ fn finite_points(s: &Series, log_y: bool) -> Vec<(f64, f64)> {
 }
 
 /// An axis label: plain decimals with as many places as the step between labels needs
-/// (0.25, 1.80, 120) while the magnitude reads well so; engineering notation (exponent a
-/// multiple of three: 12.5e-6, 3.20e6) beyond, with three significant digits.
-fn tick_label(v: f64, step: f64) -> String {
+/// (0.25, 1.80, 120) while the axis's magnitude `scale` reads well so; engineering notation
+/// beyond, with the exponent (a multiple of three) of the axis, so one axis reads in one
+/// form (250e-6, 300e-6; 3.20e6).
+fn tick_label(v: f64, step: f64, scale: f64) -> String {
     if !v.is_finite() {
         return String::new();
     }
     let step = step.abs();
-    let big = v.abs().max(step);
-    if v == 0.0 || (1e-3..1e5).contains(&big) {
-        // The axis steps by 1, 2 or 5 times a power of ten near `step`: its places.
-        let places = if step > 0.0 && step.is_finite() {
-            let decade = 10f64.powf(step.log10().floor());
-            let nice = [5.0, 2.0, 1.0]
-                .into_iter()
-                .map(|m| m * decade)
-                .find(|n| *n <= step * (1.0 + 1e-9))
-                .unwrap_or(decade);
-            (-(nice.log10().floor())).clamp(0.0, 6.0) as usize
-        } else {
-            2
-        };
-        let s = format!("{v:.places$}");
-        return if s
-            .trim_start_matches('-')
+    let scale = scale.abs().max(v.abs());
+    // The axis steps by 1, 2 or 5 times a power of ten near `step`: its places.
+    let places_for = |step: f64| -> usize {
+        if !(step > 0.0 && step.is_finite()) {
+            return 2;
+        }
+        let decade = 10f64.powf(step.log10().floor());
+        let nice = [5.0, 2.0, 1.0]
+            .into_iter()
+            .map(|m| m * decade)
+            .find(|n| *n <= step * (1.0 + 1e-9))
+            .unwrap_or(decade);
+        (-(nice.log10().floor())).clamp(0.0, 6.0) as usize
+    };
+    let zero = |s: String| {
+        if s.trim_start_matches('-')
             .chars()
             .all(|c| c == '0' || c == '.')
         {
-            "0".into()
+            "0".to_string()
         } else {
             s
-        };
+        }
+    };
+    if scale == 0.0 || (1e-3..1e5).contains(&scale) {
+        let places = places_for(step);
+        return zero(format!("{v:.places$}"));
     }
-    let exp = (v.abs().log10().floor() / 3.0).floor() as i32 * 3;
-    let mantissa = v / 10f64.powi(exp);
-    let places = 2usize.saturating_sub(mantissa.abs().log10().floor().max(0.0) as usize);
-    format!("{mantissa:.places$}e{exp}")
+    let exp = (scale.log10().floor() / 3.0).floor() as i32 * 3;
+    let m = v / 10f64.powi(exp);
+    let places = if step > 0.0 {
+        places_for(step / 10f64.powi(exp))
+    } else {
+        2usize.saturating_sub(m.abs().log10().floor().max(0.0) as usize)
+    };
+    let s = zero(format!("{m:.places$}"));
+    if s == "0" { s } else { format!("{s}e{exp}") }
 }
 
 /// A non-empty range covering `v`, padded so flat data still gets an axis.
@@ -150,6 +162,7 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
         let mut chart = ChartBuilder::on(area)
             .caption(&panel.title, ("sans-serif", 15))
             .margin(6)
+            .margin_right(LEGEND_WIDTH)
             .x_label_area_size(32)
             .y_label_area_size(72)
             .build_cartesian_2d(x0..x1, y0..y1)
@@ -158,9 +171,13 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
         let step = (y1 - y0) / 10.0;
         let x_step = (x1 - x0) / 10.0;
         // Log axes are labelled at decades: each label its own step.
-        let log_fmt = |v: &f64| tick_label(10f64.powf(*v), 10f64.powf(*v));
-        let lin_fmt = |v: &f64| tick_label(*v, step);
-        let x_fmt = |v: &f64| tick_label(*v, x_step);
+        let (y_scale, x_scale) = (y0.abs().max(y1.abs()), x0.abs().max(x1.abs()));
+        let log_fmt = |v: &f64| {
+            let d = 10f64.powf(*v);
+            tick_label(d, d, d)
+        };
+        let lin_fmt = |v: &f64| tick_label(*v, step, y_scale);
+        let x_fmt = |v: &f64| tick_label(*v, x_step, x_scale);
         let y_fmt: &dyn Fn(&f64) -> String = if panel.log_y { &log_fmt } else { &lin_fmt };
         chart
             .configure_mesh()
@@ -176,29 +193,38 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
             if matches!(s.style, Style::Line | Style::LineMarkers) {
                 chart
                     .draw_series(LineSeries::new(p.iter().copied(), c.stroke_width(2)))
-                    .map_err(e)?
-                    .label(s.name.as_str())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c));
+                    .map_err(e)?;
             }
             if matches!(s.style, Style::Markers | Style::LineMarkers) {
-                let drawn = chart
+                chart
                     .draw_series(p.iter().map(|&q| Circle::new(q, 4, c.filled())))
                     .map_err(e)?;
-                if s.style == Style::Markers {
-                    drawn
-                        .label(s.name.as_str())
-                        .legend(move |(x, y)| Circle::new((x + 9, y), 4, c.filled()));
-                }
             }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 12))
-            .draw()
+        // The legend in its own column, outside the plot.
+        let (w, _) = area.dim_in_pixel();
+        let x = w as i32 - LEGEND_WIDTH as i32 + 4;
+        for (i, s) in panel.series.iter().enumerate() {
+            let c = COLOURS[s.colour % COLOURS.len()];
+            let y = 34 + 16 * i as i32;
+            if matches!(s.style, Style::Line | Style::LineMarkers) {
+                area.draw(&PathElement::new(
+                    vec![(x, y), (x + 18, y)],
+                    c.stroke_width(2),
+                ))
+                .map_err(e)?;
+            }
+            if matches!(s.style, Style::Markers | Style::LineMarkers) {
+                area.draw(&Circle::new((x + 9, y), 4, c.filled()))
+                    .map_err(e)?;
+            }
+            area.draw(&Text::new(
+                s.name.as_str(),
+                (x + 24, y - 6),
+                ("sans-serif", 12),
+            ))
             .map_err(e)?;
+        }
     }
     root.present().map_err(e)?;
     Ok(())
@@ -246,15 +272,21 @@ mod tests {
 
     #[test]
     fn tick_labels_read_as_numbers_not_exponents() {
-        assert_eq!(tick_label(1.8, 0.2), "1.8");
-        assert_eq!(tick_label(1.75, 0.05), "1.75");
-        assert_eq!(tick_label(0.004, 0.00088), "0.0040");
-        assert_eq!(tick_label(120.0, 20.0), "120");
-        assert_eq!(tick_label(0.0, 0.05), "0");
-        assert_eq!(tick_label(-0.004, 0.001), "-0.004");
-        assert_eq!(tick_label(2.5e-5, 5e-6), "25.0e-6");
-        assert_eq!(tick_label(3.2e6, 1e5), "3.20e6");
-        assert_eq!(tick_label(-1.5e-7, 1e-8), "-150e-9");
-        assert_eq!(tick_label(f64::NAN, 1.0), "");
+        assert_eq!(tick_label(1.8, 0.2, 2.0), "1.8");
+        assert_eq!(tick_label(1.75, 0.05, 2.0), "1.75");
+        assert_eq!(tick_label(0.004, 0.00088, 0.0045), "0.0040");
+        assert_eq!(tick_label(120.0, 20.0, 200.0), "120");
+        assert_eq!(tick_label(-2.776e-17, 0.05, 0.3), "0");
+        assert_eq!(tick_label(-0.004, 0.001, 0.005), "-0.004");
+        // One exponent per axis: the axis's.
+        assert_eq!(tick_label(2.5e-4, 5e-5, 4e-4), "250e-6");
+        assert_eq!(tick_label(5e-5, 5e-5, 4e-4), "50e-6");
+        assert_eq!(tick_label(0.0, 5e-5, 4e-4), "0");
+        assert_eq!(tick_label(3.2e6, 1e5, 4e6), "3.2e6");
+        // Log axes: each decade label on its own.
+        assert_eq!(tick_label(1e-6, 1e-6, 1e-6), "1e-6");
+        assert_eq!(tick_label(100.0, 100.0, 100.0), "100");
+        assert_eq!(tick_label(0.01, 0.01, 0.01), "0.01");
+        assert_eq!(tick_label(f64::NAN, 1.0, 1.0), "");
     }
 }

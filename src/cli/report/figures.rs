@@ -25,7 +25,7 @@ fn channel_name(s: &Session, i: usize) -> String {
 /// SI unit from the channel-name suffix (`_m`, `_mps2`, `_rad`).
 fn unit(name: &str) -> &'static str {
     if name.ends_with("_mps2") {
-        "m/s^2"
+        "m/s²"
     } else if name.ends_with("_rad") {
         "rad"
     } else if name.ends_with("_m") {
@@ -308,7 +308,14 @@ fn psd(s: &Session, pt: &Point) -> Built {
         s,
         |n| format!("{n} PSD"),
         "frequency [Hz]",
-        |u| format!("PSD [{u}^2/Hz]"),
+        |u| {
+            // A compound unit squares in parentheses: (m/s²)²/Hz, m²/Hz.
+            if u.contains('/') {
+                format!("PSD [({u})²/Hz]")
+            } else {
+                format!("PSD [{u}²/Hz]")
+            }
+        },
         true,
         |i| {
             let (f, m) = averaged_psd(&w.measured[i], fs, PSD_SEGMENT);
