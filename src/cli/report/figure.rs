@@ -268,7 +268,77 @@ pub fn wide_csv(fig: &Figure, x_name: &str) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::tick_label;
+    use super::*;
+
+    /// (x, text) of every `<text>` element of an SVG written by plotters.
+    fn texts(svg: &str) -> Vec<(f64, String)> {
+        svg.split("<text")
+            .skip(1)
+            .filter_map(|t| {
+                let x = t.split("x=\"").nth(1)?.split('"').next()?.parse().ok()?;
+                let body = t.split_once('>')?.1.split("</text>").next()?.trim();
+                Some((x, body.to_string()))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_svg_has_its_legend_outside_the_plot_and_its_axes_labelled() {
+        let dir = std::env::temp_dir().join(format!("gustrig-fig-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let x: Vec<f64> = (0..5).map(f64::from).collect();
+        let fig = Figure {
+            stem: "t".into(),
+            title: "structure".into(),
+            panels: vec![Panel {
+                title: "root_displacement_m RMS".into(),
+                x_label: "point".into(),
+                y_label: "RMS [m]".into(),
+                log_y: false,
+                series: vec![
+                    Series {
+                        name: "test".into(),
+                        x: x.clone(),
+                        y: vec![1e-4, 2e-4, 3e-4, 2e-4, 4e-4],
+                        style: Style::Markers,
+                        colour: 0,
+                    },
+                    Series {
+                        name: "theory".into(),
+                        x,
+                        y: vec![1.1e-4, 2.1e-4, 2.9e-4, 2.2e-4, 4.1e-4],
+                        style: Style::LineMarkers,
+                        colour: 1,
+                    },
+                ],
+            }],
+        };
+        fig.render(&dir).expect("render");
+        let svg = std::fs::read_to_string(dir.join("t.svg")).expect("svg");
+        let plot_right = f64::from(WIDTH - LEGEND_WIDTH);
+        let t = texts(&svg);
+        for name in ["test", "theory"] {
+            let (lx, _) = t
+                .iter()
+                .find(|(_, b)| b == name)
+                .unwrap_or_else(|| panic!("legend entry {name}"));
+            assert!(*lx > plot_right, "{name} at x = {lx}, inside the plot");
+        }
+        assert!(t.iter().any(|(_, b)| b == "RMS [m]"), "{t:?}");
+        assert!(t.iter().any(|(_, b)| b == "point"));
+        // One exponent on the axis: labels like 250e-6, none like 2.500e-4.
+        assert!(t.iter().any(|(_, b)| b.ends_with("e-6")), "{t:?}");
+        assert!(!t.iter().any(|(_, b)| b.contains("e-4")), "{t:?}");
+        // Ten data markers inside the plot, two legend markers beside it.
+        let cx: Vec<f64> = svg
+            .split("<circle cx=\"")
+            .skip(1)
+            .filter_map(|c| c.split('"').next()?.parse().ok())
+            .collect();
+        assert_eq!(cx.iter().filter(|x| **x < plot_right).count(), 10);
+        assert_eq!(cx.iter().filter(|x| **x > plot_right).count(), 2);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn tick_labels_read_as_numbers_not_exponents() {
