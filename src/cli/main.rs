@@ -20,6 +20,7 @@ mod replay;
 mod report;
 mod rig_args;
 mod run;
+mod shell_cmd;
 mod signals;
 mod sim_rig;
 mod simulate;
@@ -29,15 +30,27 @@ mod study;
 use clap::{Parser, Subcommand};
 
 /// Real-time gust-rig controller and aeroelastic predictor for the flexibly suspended HALE wing.
+/// Every command's exit status, in `gustrig --help`.
+const EXIT_CODES: &str = "Exit status: 0 done (a completed plan, re-armed trips listed); 1 runtime \
+failure (I/O, a dead bus); 2 bad input (config, plan, session file or argument, named in the \
+message); 3 interlock (the run tripped and ended) or a partial result.";
+
 #[derive(Debug, Parser)]
-#[command(name = "gustrig", version, about, long_about = None)]
-struct Cli {
+#[command(
+    name = "gustrig",
+    version,
+    about,
+    long_about = None,
+    propagate_version = true,
+    after_help = EXIT_CODES
+)]
+pub(crate) struct Cli {
     #[command(subcommand)]
     command: Command,
 }
 
 #[derive(Debug, Subcommand)]
-enum Command {
+pub(crate) enum Command {
     /// Validate and inspect rig configuration files.
     Config {
         #[command(subcommand)]
@@ -97,6 +110,10 @@ enum Command {
         #[command(subcommand)]
         command: bench::BenchCommand,
     },
+    /// Shell completions on stdout (bash, zsh, fish, elvish, powershell).
+    Completions(shell_cmd::CompletionsArgs),
+    /// Man pages: gustrig.1 and one per subcommand.
+    Man(shell_cmd::ManArgs),
 }
 
 /// A closed pipe (`gustrig mcap info FILE | head`) ends the process quietly, as it does for
@@ -142,6 +159,8 @@ fn main() {
         Command::Calibrate { command } => calibrate::run(command),
         Command::Replay(a) => replay::run(a),
         Command::Clearance(a) => clearance_cmd::run(a),
+        Command::Completions(a) => shell_cmd::completions(a),
+        Command::Man(a) => shell_cmd::man(a),
     };
     if let Err(f) = result {
         std::process::exit(f.report());
