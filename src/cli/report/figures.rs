@@ -229,6 +229,35 @@ fn overlay(
         .collect()
 }
 
+/// The figure drawn up to `f_max_hz` (the excited band with its harmonics): a spectrum to
+/// Nyquist spends most of its width on noise. The CSV keeps every line.
+fn band_limited(fig: &Figure, f_max_hz: f64) -> Figure {
+    let mut f = fig.clone();
+    for p in &mut f.panels {
+        for s in &mut p.series {
+            let keep: Vec<bool> = s.x.iter().map(|x| *x <= f_max_hz).collect();
+            let pick = |v: &[f64]| -> Vec<f64> {
+                v.iter()
+                    .zip(&keep)
+                    .filter(|(_, k)| **k)
+                    .map(|(v, _)| *v)
+                    .collect()
+            };
+            s.y = pick(&s.y);
+            s.x = pick(&s.x);
+        }
+        p.x_label = format!("{} (to {f_max_hz:.0} Hz; the CSV has all lines)", p.x_label);
+    }
+    f
+}
+
+/// The band a record excites: its highest gust frequency's second harmonic (the gust has
+/// one) with room for the response's, at least 10 Hz, at most Nyquist.
+fn excited_band_hz(w: &super::data::Window, fs: f64, multiple: f64) -> f64 {
+    let f = w.gust_frequency_hz.iter().copied().fold(0.0, f64::max);
+    (multiple * f).max(10.0).min(fs / 2.0)
+}
+
 /// The mean is removed, so the DC line is rounding noise that would stretch a log axis over
 /// twenty decades.
 fn skip_dc(f: Vec<f64>, m: Vec<f64>, p: Vec<f64>) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
@@ -286,14 +315,14 @@ fn spectrum(s: &Session, pt: &Point) -> Built {
             skip_dc(f, m, p)
         },
     );
-    let figure = Figure {
+    let full = Figure {
         stem: format!("point{:02}_fft", pt.result.segment),
         title: format!("{}: FFT of the record window", pt.result.label),
         panels,
     };
-    let csv = wide_csv(&figure, "frequency_hz");
+    let csv = wide_csv(&full, "frequency_hz");
     Built {
-        figure,
+        figure: band_limited(&full, excited_band_hz(w, fs, 4.0)),
         csv,
         caption: "single-sided amplitude spectrum of the record window (paper Figs. 9, 11, 14)"
             .into(),
@@ -323,7 +352,7 @@ fn psd(s: &Session, pt: &Point) -> Built {
             skip_dc(f, m, p)
         },
     );
-    let figure = Figure {
+    let full = Figure {
         stem: format!("point{:02}_psd", pt.result.segment),
         title: format!(
             "{}: PSD averaged over {segments} segments of {PSD_SEGMENT} points",
@@ -331,9 +360,9 @@ fn psd(s: &Session, pt: &Point) -> Built {
         ),
         panels,
     };
-    let csv = wide_csv(&figure, "frequency_hz");
+    let csv = wide_csv(&full, "frequency_hz");
     Built {
-        figure,
+        figure: band_limited(&full, excited_band_hz(w, fs, 2.2)),
         csv,
         caption: format!(
             "sweep PSD averaged over {segments} sweep periods, theory and test (paper Figs. 19-25)"
