@@ -31,6 +31,9 @@ pub struct Panel {
     pub y_label: String,
     /// Plot log10(y) (non-positive values dropped): PSDs and RMS across points span decades.
     pub log_y: bool,
+    /// Names for x = 0, 1, 2 ... (points of a plan): the axis is labelled with them, not as
+    /// a number line. Empty for a numeric x.
+    pub x_categories: Vec<String>,
     pub series: Vec<Series>,
 }
 
@@ -157,7 +160,11 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
             .iter()
             .map(|s| finite_points(s, panel.log_y))
             .collect();
-        let (x0, x1) = range(pts.iter().flatten().map(|p| p.0), 0.02);
+        let (x0, x1) = if panel.x_categories.is_empty() {
+            range(pts.iter().flatten().map(|p| p.0), 0.02)
+        } else {
+            (-0.5, panel.x_categories.len() as f64 - 0.5)
+        };
         let (y0, y1) = range(pts.iter().flatten().map(|p| p.1), 0.08);
         let mut chart = ChartBuilder::on(area)
             .caption(&panel.title, ("sans-serif", 15))
@@ -177,7 +184,18 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
             tick_label(d, d, d)
         };
         let lin_fmt = |v: &f64| tick_label(*v, step, y_scale);
-        let x_fmt = |v: &f64| tick_label(*v, x_step, x_scale);
+        let cats = &panel.x_categories;
+        let x_fmt = |v: &f64| {
+            if cats.is_empty() {
+                return tick_label(*v, x_step, x_scale);
+            }
+            let i = v.round();
+            if (v - i).abs() < 1e-6 && i >= 0.0 {
+                cats.get(i as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        };
         let y_fmt: &dyn Fn(&f64) -> String = if panel.log_y { &log_fmt } else { &lin_fmt };
         chart
             .configure_mesh()
@@ -185,6 +203,11 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
             .y_desc(panel.y_label.as_str())
             .y_label_formatter(y_fmt)
             .x_label_formatter(&x_fmt)
+            .x_labels(if cats.is_empty() {
+                10
+            } else {
+                2 * cats.len() + 1
+            })
             .label_style(("sans-serif", 12))
             .draw()
             .map_err(e)?;
@@ -295,6 +318,7 @@ mod tests {
                 x_label: "point".into(),
                 y_label: "RMS [m]".into(),
                 log_y: false,
+                x_categories: Vec::new(),
                 series: vec![
                     Series {
                         name: "test".into(),

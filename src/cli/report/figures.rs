@@ -95,9 +95,34 @@ fn rms_of(p: &Point, i: usize) -> (f64, f64) {
         .unwrap_or((f64::NAN, f64::NAN))
 }
 
+/// A point's name on a categorical axis: short enough for five across a panel.
+fn point_category(i: usize, p: &Point) -> String {
+    let r = &p.result;
+    match p.kind {
+        Kind::Static => format!("{} static {:.1} m/s", i + 1, r.airspeed_mps),
+        Kind::Harmonic => format!(
+            "{} {} Hz {:.1} m/s",
+            i + 1,
+            tick_label_plain(r.gust_frequency_hz),
+            r.airspeed_mps
+        ),
+        Kind::Sweep => format!("{} sweep {:.1} m/s", i + 1, r.airspeed_mps),
+    }
+}
+
+fn tick_label_plain(f: f64) -> String {
+    let s = format!("{f:.2}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
 fn point_rms(s: &Session) -> Built {
     let pts: Vec<&Point> = s.points.iter().collect();
     let x: Vec<f64> = (0..pts.len()).map(|i| i as f64).collect();
+    let categories: Vec<String> = pts
+        .iter()
+        .enumerate()
+        .map(|(i, p)| point_category(i, p))
+        .collect();
     let panels = (0..N)
         .map(|i| {
             let name = channel_name(s, i);
@@ -107,6 +132,7 @@ fn point_rms(s: &Session) -> Built {
                 x_label: "point (order in the plan)".into(),
                 y_label: format!("RMS [{}]", unit(&name)),
                 log_y: true,
+                x_categories: categories.clone(),
                 series: vec![
                     Series {
                         name: "test".into(),
@@ -160,6 +186,7 @@ fn frequency_response(s: &Session) -> Built {
                 x_label: "gust frequency [Hz]".into(),
                 y_label: format!("RMS [{}]", unit(&name)),
                 log_y: false,
+                x_categories: Vec::new(),
                 series: vec![
                     Series {
                         name: "theory".into(),
@@ -208,6 +235,7 @@ fn overlay(
                 x_label: x_label.into(),
                 y_label: y_label(unit(&name)),
                 log_y,
+                x_categories: Vec::new(),
                 series: vec![
                     Series {
                         name: "test".into(),

@@ -128,6 +128,7 @@ pub fn figures(s: &Session) -> Vec<Built> {
                 x_label: "gust frequency (Hz)".into(),
                 y_label: "gust angle amplitude (deg)".into(),
                 log_y: false,
+                x_categories: Vec::new(),
                 series: vec![
                     series(
                         "probe",

@@ -50,6 +50,7 @@ fn rms_panels(series: impl Fn(usize) -> Vec<Series>, what: &str) -> Vec<Panel> {
                 x_label: "gust frequency [Hz]".into(),
                 y_label: format!("RMS [{}]", axis_unit(u)),
                 log_y: false,
+                x_categories: Vec::new(),
                 series: series(c),
             }
         })
@@ -526,6 +527,7 @@ fn shapes(d: &Distribution) -> (String, Figure) {
             x_label: "span fraction x/L".into(),
             y_label: "gust distribution p(x)".into(),
             log_y: false,
+            x_categories: Vec::new(),
             series: curves
                 .into_iter()
                 .enumerate()

@@ -26,6 +26,7 @@ fn panel(title: &str, y_label: &str, series: Vec<Series>) -> Panel {
         x_label: "root support stiffness kr [N/m]".into(),
         y_label: y_label.into(),
         log_y: false,
+        x_categories: Vec::new(),
         series,
     }
 }

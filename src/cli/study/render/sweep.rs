@@ -196,6 +196,7 @@ pub fn psd(v: &View, s: &Sweep) -> Rendered {
                         format!("[{unit}]")
                     },
                     log_y: psd,
+                    x_categories: Vec::new(),
                     series: kr_series(c, psd),
                 }
             })
@@ -213,6 +214,7 @@ pub fn psd(v: &View, s: &Sweep) -> Rendered {
                 x_label: "time in sweep period [s]".into(),
                 y_label: "gust angle [rad]".into(),
                 log_y: false,
+                x_categories: Vec::new(),
                 series: vec![series("gust".into(), time.clone(), gust.clone(), 0)],
             },
             Panel {
@@ -220,6 +222,7 @@ pub fn psd(v: &View, s: &Sweep) -> Rendered {
                 x_label: "frequency [Hz]".into(),
                 y_label: "PSD [rad^2/Hz]".into(),
                 log_y: true,
+                x_categories: Vec::new(),
                 series: vec![series("gust".into(), skip_dc(&freq), skip_dc(&gust_psd), 0)],
             },
         ],
@@ -323,6 +326,7 @@ pub fn rms_vs_kr(v: &View, s: &Sweep) -> Rendered {
                 x_label: "root support stiffness kr [N/m]".into(),
                 y_label: format!("RMS [{}]", axis_unit(u)),
                 log_y: false,
+                x_categories: Vec::new(),
                 series: vec![Series {
                     name: "theory (this model)".into(),
                     x: kr.clone(),
