@@ -17,7 +17,7 @@ use tokio_tungstenite::tungstenite::Message;
 use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 
 mod common;
-use common::{scratch, spawn_gustrig, wait_for_rig};
+use common::{real_clock_run, scratch, spawn_gustrig, wait_for_rig};
 
 // The binary's server module itself, for the in-process backlog test below.
 #[allow(dead_code)]
@@ -114,26 +114,16 @@ fn a_foxglove_client_watches_a_real_clock_run_and_a_stalled_one_costs_the_log_no
     let plan = dir.join("plan.toml");
     std::fs::write(&plan, PLAN).expect("plan");
     let out = dir.join("live.mcap");
-    let mut run = spawn_gustrig(
-        &[
-            "run",
-            "--plan",
-            plan.to_str().expect("utf8"),
-            "--backend",
-            "sim-ipc",
-            "--bus",
-            &bus,
-            "--clock",
-            "real",
-            "--no-flutter-check",
-            "--no-live",
-            "--foxglove",
-            "127.0.0.1:0",
-            "--out",
-            out.to_str().expect("utf8"),
-        ],
-        Stdio::null(),
-    );
+    let mut args = real_clock_run(plan.to_str().expect("utf8"), &bus);
+    args.extend([
+        "--no-flutter-check",
+        "--no-live",
+        "--foxglove",
+        "127.0.0.1:0",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
+    let mut run = spawn_gustrig(&args, Stdio::null());
     // stderr carries the server's address first, then the run's messages.
     let (tx, rx) = mpsc::channel::<String>();
     let stderr = run.stderr.take().expect("stderr");

@@ -7,7 +7,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{gustrig, scratch, spawn_gustrig, wait_for_rig};
+use common::{gustrig, real_clock_run, scratch, spawn_gustrig, wait_for_rig};
 
 fn spawn(args: &[&str]) -> Child {
     spawn_gustrig(args, Stdio::null())
@@ -47,20 +47,9 @@ fn real_clock_run_against_a_rig_process() {
     let plan = dir.join("plan.toml");
     std::fs::write(&plan, PLAN.replace("DUR", "2.0")).expect("plan");
     let out = dir.join("rt.mcap");
-    let o = gustrig(&[
-        "run",
-        "--plan",
-        plan.to_str().expect("utf8"),
-        "--backend",
-        "sim-ipc",
-        "--bus",
-        &bus,
-        "--clock",
-        "real",
-        "--no-flutter-check",
-        "--out",
-        out.to_str().expect("utf8"),
-    ]);
+    let mut args = real_clock_run(plan.to_str().expect("utf8"), &bus);
+    args.extend(["--no-flutter-check", "--out", out.to_str().expect("utf8")]);
+    let o = gustrig(&args);
     let err = String::from_utf8_lossy(&o.stderr);
     let stdout = String::from_utf8_lossy(&o.stdout);
     match o.status.code() {

@@ -42,3 +42,19 @@ pub fn wait_for_rig(bus: &str) {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
 }
+
+/// `run --plan PLAN --backend sim-ipc --bus BUS --clock real`: a real-clock run against a
+/// `gustrig sim-rig` on `bus`; callers add their own flags.
+pub fn real_clock_run<'a>(plan: &'a str, bus: &'a str) -> Vec<&'a str> {
+    vec![
+        "run",
+        "--plan",
+        plan,
+        "--backend",
+        "sim-ipc",
+        "--bus",
+        bus,
+        "--clock",
+        "real",
+    ]
+}
