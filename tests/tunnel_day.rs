@@ -24,22 +24,9 @@ fn spawn(args: &[&str], stdout: Stdio) -> Child {
 }
 
 fn run_args<'a>(plan: &'a str, bus: &'a str, out: &'a str, live: &'a str) -> Vec<&'a str> {
-    vec![
-        "run",
-        "--plan",
-        plan,
-        "--backend",
-        "sim-ipc",
-        "--bus",
-        bus,
-        "--clock",
-        "real",
-        "--no-flutter-check",
-        "--live-name",
-        live,
-        "--out",
-        out,
-    ]
+    let mut a = common::real_clock_run(plan, bus);
+    a.extend(["--no-flutter-check", "--live-name", live, "--out", out]);
+    a
 }
 
 fn verify(out: &std::path::Path) {
