@@ -151,6 +151,7 @@ impl RigConfig {
                 inertia_z_kg_m2: t.inertia_z_kg_m2,
                 radius_m: t.radius_m,
                 length_m: t.length_m,
+                end_length_m: t.end_length_m,
                 inertia_assignment: match t.inertia_assignment {
                     schema::InertiaAssignment::Physical => mp::InertiaAssignment::Physical,
                     schema::InertiaAssignment::Printed => mp::InertiaAssignment::Printed,

@@ -79,7 +79,13 @@ pub struct TipBody {
     pub inertia_y_kg_m2: f64,
     pub inertia_z_kg_m2: f64,
     pub radius_m: f64,
+    /// Overall length, nose to tail.
     pub length_m: f64,
+    /// Length of each paraboloidal end (fore- and aft-body), part of `length_m`. Absent in
+    /// rig files from before it was read: 0, a flat-ended cylinder, so their sessions still
+    /// replay bit for bit.
+    #[serde(default)]
+    pub end_length_m: f64,
     pub inertia_assignment: InertiaAssignment,
     pub munk_moment: bool,
 }

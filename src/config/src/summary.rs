@@ -138,13 +138,14 @@ impl RigConfig {
         let t = &self.tip_body;
         line("tip body".into());
         line(format!(
-            "  mass {} kg, I_x {} I_y {} I_z {} kg m^2, radius {} m, length {} m",
+            "  mass {} kg, I_x {} I_y {} I_z {} kg m^2, radius {} m, length {} m (ends {} m)",
             t.mass_kg,
             t.inertia_x_kg_m2,
             t.inertia_y_kg_m2,
             t.inertia_z_kg_m2,
             t.radius_m,
-            t.length_m
+            t.length_m,
+            t.end_length_m
         ));
         line(format!(
             "  inertia assignment {:?}, Munk moment {}",

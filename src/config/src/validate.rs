@@ -219,6 +219,14 @@ impl RigConfig {
             2.0,
             "a length in metres",
         );
+        // Two ends inside the overall length.
+        c.range(
+            "tip_body.end_length_m",
+            t.end_length_m,
+            0.0,
+            t.length_m / 2.0,
+            "a length in metres, at most half of tip_body.length_m",
+        );
     }
 
     fn check_root(&self, c: &mut Checker) {

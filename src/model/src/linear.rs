@@ -264,7 +264,7 @@ pub fn flutter_sweep(
 /// The static divergence speed between a stable `lo` and a diverged `hi`, to 1e-3 m/s: the
 /// first speed with a real root in the right half plane or no static equilibrium at all (the
 /// fold), so that its order against the flutter speed is right (the grid alone put it at
-/// 68.0 m/s, after a flutter at 67.83, where it is at 67.53). `state` is the equilibrium at
+/// 68.0 m/s, after a flutter at 67.91, where it is at 67.53). `state` is the equilibrium at
 /// `lo`, the warm start a fold needs. Returns the diverged side.
 fn bisect_divergence(
     params: &ModelParams,

@@ -44,7 +44,10 @@ pub struct TipBodyParams {
     /// I_z0: about the flap-normal axis.
     pub inertia_z_kg_m2: f64,
     pub radius_m: f64,
+    /// Overall length, nose to tail.
     pub length_m: f64,
+    /// Each paraboloidal end's length, inside `length_m` (0: a flat-ended cylinder).
+    pub end_length_m: f64,
     pub inertia_assignment: InertiaAssignment,
     /// Munk moment of linear slender-body theory (spec §4.6).
     pub munk_moment: bool,
@@ -241,6 +244,8 @@ impl ModelParams {
                 inertia_z_kg_m2: 0.7956e-4,
                 radius_m: 0.4762e-2,
                 length_m: 0.1414,
+                // 0.45 in fore- and aft-bodies (paper, model description).
+                end_length_m: 0.01143,
                 inertia_assignment: InertiaAssignment::Physical,
                 munk_moment: true,
             },
@@ -309,6 +314,12 @@ impl ModelParams {
         non_negative("tip_body.inertia_z_kg_m2", t.inertia_z_kg_m2)?;
         non_negative("tip_body.radius_m", t.radius_m)?;
         non_negative("tip_body.length_m", t.length_m)?;
+        in_range(
+            "tip_body.end_length_m",
+            t.end_length_m,
+            0.0,
+            t.length_m / 2.0,
+        )?;
         in_range("root.kr_n_per_m", self.root.kr_n_per_m, 0.0, 1.0e7)?;
         non_negative("root.socket_mass_kg", self.root.socket_mass_kg)?;
         if let Some(m2) = &self.root.second_mode {

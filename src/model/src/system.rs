@@ -582,7 +582,7 @@ fn build_core(p: &ModelParams, s: &Structure, gust: &GustInput) -> Result<Core, 
         v
     };
     let munk_volume_m3 = if p.tip.munk_moment {
-        std::f64::consts::PI * p.tip.radius_m.powi(2) * p.tip.length_m
+        tip_body_volume_m3(&p.tip)
     } else {
         0.0
     };
@@ -625,6 +625,12 @@ fn build_core(p: &ModelParams, s: &Structure, gust: &GustInput) -> Result<Core, 
     })
 }
 
+/// A bar with a paraboloid at each end: a paraboloid holds half the volume of its enclosing
+/// cylinder, so each end of length h counts h/2 of the bar's cross-section.
+pub(crate) fn tip_body_volume_m3(t: &crate::params::TipBodyParams) -> f64 {
+    std::f64::consts::PI * t.radius_m.powi(2) * (t.length_m - t.end_length_m)
+}
+
 fn coupling_terms(s: &Structure) -> Vec<(usize, usize, usize, f64)> {
     let (nv, nw, nt) = (s.n_lag, s.n_flap, s.n_torsion);
     let mut terms = Vec::new();
@@ -653,4 +659,43 @@ fn check_time_step(p: &ModelParams, s: &Structure) -> Result<(), ModelError> {
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tip_body_tests {
+    use super::tip_body_volume_m3;
+    use crate::ModelParams;
+
+    /// The body's profile integrated slice by slice: r(x)^2 grows linearly over each
+    /// paraboloidal end and is R^2 along the bar.
+    fn integrated_volume_m3(length_m: f64, end_m: f64, radius_m: f64) -> f64 {
+        let n = 200_000;
+        let dx = length_m / n as f64;
+        (0..n)
+            .map(|i| {
+                let x = (i as f64 + 0.5) * dx;
+                let from_end = x.min(length_m - x);
+                let r2 = if end_m > 0.0 && from_end < end_m {
+                    radius_m * radius_m * from_end / end_m
+                } else {
+                    radius_m * radius_m
+                };
+                std::f64::consts::PI * r2 * dx
+            })
+            .sum()
+    }
+
+    #[test]
+    fn volume_is_the_bar_with_paraboloidal_ends() {
+        let t = ModelParams::duke_hale().tip;
+        let v = tip_body_volume_m3(&t);
+        let want = integrated_volume_m3(t.length_m, t.end_length_m, t.radius_m);
+        assert!((v - want).abs() / want < 1e-6, "{v:e} vs {want:e}");
+        // Paper geometry: 8.8 % less than the flat-ended cylinder of the same length.
+        let flat = std::f64::consts::PI * t.radius_m.powi(2) * t.length_m;
+        assert!((flat / v - 1.088).abs() < 1e-3, "ratio {}", flat / v);
+        let mut cyl = t.clone();
+        cyl.end_length_m = 0.0;
+        assert_eq!(tip_body_volume_m3(&cyl), flat);
+    }
 }

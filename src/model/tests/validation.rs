@@ -300,7 +300,9 @@ fn snapshot_restore_is_bit_exact() {
 
 /// With the coupled damping model the first instability at theta0 = 0 is a static divergence
 /// just below the flutter speed; refined by bisection it no longer depends on the sweep's
-/// grid (at a 1 m/s step the grid alone put it at 68.0 m/s, after the flutter at 67.83).
+/// grid (at a 1 m/s step the grid alone put it at 68.0 m/s, after the flutter at 67.91).
+/// 67.53 m/s with the tip body's paraboloidal ends (67.49 with the flat-ended cylinder's
+/// larger Munk moment, EXPERIMENTS.md).
 #[test]
 fn divergence_is_refined_and_ordered_against_flutter() {
     let mut p = params_at(22.7625);
@@ -312,7 +314,7 @@ fn divergence_is_refined_and_ordered_against_flutter() {
         fine.divergence_speed_mps.expect("divergence"),
     );
     assert!((dc - df).abs() < 2e-3, "grid-dependent: {dc} vs {df}");
-    assert!((dc - 67.49).abs() < 0.02, "divergence at {dc}");
+    assert!((dc - 67.53).abs() < 0.005, "divergence at {dc}");
     let uf = coarse.flutter_speed_mps.expect("flutter");
     assert!(dc < uf, "divergence {dc} comes before flutter {uf}");
 }
