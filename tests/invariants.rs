@@ -101,6 +101,43 @@ fn each_crate_depends_only_on_what_its_layer_allows() {
             "gustrig-rig depends on {d}"
         );
     }
+    // The report engine reads finished files and draws: no bus, no runtime, no command line,
+    // no MCAP of its own (it reads through the session layer).
+    for d in of("gustrig-report") {
+        assert!(
+            ![
+                "tokio",
+                "iceoryx2",
+                "socketcan",
+                "libc",
+                "anyhow",
+                "clap",
+                "mcap"
+            ]
+            .contains(&d.as_str())
+                && d != "gustrig-rig",
+            "gustrig-report depends on {d}"
+        );
+    }
+    // The study engine is the model, the figures and rayon: it never touches a session, a
+    // bus or a command line, so a campaign runs anywhere the model does.
+    for d in of("gustrig-study") {
+        assert!(
+            ![
+                "tokio",
+                "iceoryx2",
+                "socketcan",
+                "libc",
+                "anyhow",
+                "clap",
+                "mcap"
+            ]
+            .contains(&d.as_str())
+                && (!d.starts_with("gustrig-")
+                    || ["gustrig-model", "gustrig-report"].contains(&d.as_str())),
+            "gustrig-study depends on {d}"
+        );
+    }
     for d in of("gustrig-config") {
         assert!(
             !RUNTIME.contains(&d.as_str()),
@@ -224,6 +261,8 @@ fn unsafe_appears_only_where_listed() {
         "src/rig/src/lib.rs",
         "src/simrig/src/lib.rs",
         "src/telemetry/src/lib.rs",
+        "src/report/src/lib.rs",
+        "src/study/src/lib.rs",
     ] {
         let text = std::fs::read_to_string(root.join(lib)).expect("crate root");
         assert!(

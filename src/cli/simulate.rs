@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{Context, anyhow};
 use clap::Args;
 use gustrig_model::signal::rms;
-use gustrig_model::{Flow, GustInput, Model, SensorOutputs, SpanDistribution};
+use gustrig_model::{Flow, GustInput, Model, SpanDistribution};
 use serde_json::json;
 
 use crate::exit::{CmdResult, bad_input, model_error, runtime};
@@ -49,26 +49,7 @@ pub struct SimulateArgs {
     pub json: bool,
 }
 
-/// The rig's sample rate: studies and the simulate CSV are sampled like the experiment.
-pub const OUTPUT_RATE_HZ: f64 = 256.0;
-
-pub const CHANNELS: [&str; 5] = [
-    "root_displacement_m",
-    "midspan_flap_accel_mps2",
-    "tip_flap_accel_mps2",
-    "tip_lag_accel_mps2",
-    "tip_twist_rad",
-];
-
-pub fn channel_values(o: &SensorOutputs) -> [f64; 5] {
-    [
-        o.root_displacement_m,
-        o.midspan_flap_accel_mps2,
-        o.tip_flap_accel_mps2,
-        o.tip_lag_accel_mps2,
-        o.tip_twist_rad,
-    ]
-}
+pub use gustrig_study::{CHANNELS, OUTPUT_RATE_HZ, channel_values};
 
 pub fn run(a: SimulateArgs) -> CmdResult {
     let (cfg, mut p) = a.rig.load()?;

@@ -12,15 +12,17 @@ use std::path::PathBuf;
 use anyhow::{Context, anyhow};
 use clap::Args;
 use gustrig_config::{RigConfig, SensorKind};
-use gustrig_control::TestPlan;
 use gustrig_control::plan::Excitation;
-use serde::Serialize;
-use serde_json::Value;
+use gustrig_control::probe::ProbeSample;
+use gustrig_control::{TestPlan, TickRecord};
+use gustrig_session::SessionItem;
+use gustrig_telemetry::Topic;
+use serde::{Deserialize, Serialize};
 
-use super::harmonics::{HarmonicAccumulator, Harmonics, delay_fit};
 use super::rig_text::{Table, rewrite_gust_calibration};
 use super::round_to;
 use crate::exit::{CmdResult, bad_input, runtime};
+use gustrig_model::harmonics::{HarmonicAccumulator, Harmonics, delay_fit};
 
 #[derive(Debug, Args)]
 pub struct GustArgs {
@@ -197,54 +199,99 @@ pub fn run(a: GustArgs) -> CmdResult {
     Ok(())
 }
 
-/// Pools every recorded tick of the session's harmonic dwells into `dwells`.
+/// The fields of a JSON tick record (sessions before v3 log one message per tick) that the
+/// probe rule reads.
+#[derive(Debug, Deserialize)]
+struct JsonTick {
+    segment: u32,
+    recording: bool,
+    /// Older sessions logged fewer channels: what is missing is no sample.
+    values: Vec<f64>,
+    sample_age_ticks: Vec<u32>,
+    airspeed_mps: f64,
+    cylinder_angle_rad: f64,
+    gust_frequency_hz: f64,
+}
+
+impl JsonTick {
+    fn record(self) -> TickRecord {
+        TickRecord {
+            segment: self.segment,
+            recording: self.recording,
+            values: std::array::from_fn(|c| self.values.get(c).copied().unwrap_or(f64::NAN)),
+            sample_age_ticks: std::array::from_fn(|c| {
+                self.sample_age_ticks.get(c).copied().unwrap_or(u32::MAX)
+            }),
+            airspeed_mps: self.airspeed_mps,
+            cylinder_angle_rad: self.cylinder_angle_rad,
+            gust_frequency_hz: self.gust_frequency_hz,
+            ..TickRecord::default()
+        }
+    }
+}
+
+/// Pools every usable probe sample of the session's harmonic dwells into `dwells` (the rule
+/// is `ProbeSample`'s, shared with the report's calibration check).
 fn collect(
     path: &std::path::Path,
     ratio: f64,
     dwells: &mut BTreeMap<Key, (f64, f64, HarmonicAccumulator)>,
 ) -> CmdResult {
     let name = path.display().to_string();
-    let s = gustrig_session::read_session(path).map_err(bad_input)?;
-    let session_rig = crate::replay::attached(&s, &name, "rig.toml", RigConfig::from_toml_str)?;
+    let attachment = |file: &str| -> Result<String, crate::exit::Failure> {
+        gustrig_telemetry::read_attachment(path, file)
+            .map_err(bad_input)?
+            .map(|d| String::from_utf8_lossy(&d).into_owned())
+            .ok_or_else(|| bad_input(anyhow!("{name}: no {file} attachment")))
+    };
+    let session_rig =
+        RigConfig::from_toml_str(&attachment("rig.toml")?, &format!("{name}:rig.toml"))
+            .map_err(bad_input)?;
     let plan = crate::run::plan_for_rig(
-        crate::replay::attached(&s, &name, "plan.toml", TestPlan::from_toml_str)?,
+        TestPlan::from_toml_str(&attachment("plan.toml")?, &format!("{name}:plan.toml"))
+            .map_err(bad_input)?,
         &session_rig,
     );
-    for (t, d) in s.topic("/controller/tick") {
-        let v: Value = serde_json::from_slice(d)
-            .map_err(|e| bad_input(anyhow!("{name}: /controller/tick at {t} ns: {e}")))?;
-        if v["recording"] != Value::Bool(true) {
-            continue;
-        }
-        let Some(seg) = v["segment"]
-            .as_u64()
-            .and_then(|i| plan.segments.get(i as usize))
-        else {
-            continue;
+    let mut bad: Option<String> = None;
+    let mut take = |r: &TickRecord| {
+        let Some(seg) = plan.segments.get(r.segment as usize) else {
+            return;
         };
         let (Excitation::Harmonic { frequency_hz }, Some(u)) = (seg.excitation, seg.airspeed_mps)
         else {
-            continue;
+            return;
         };
-        let num = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
-        let probe = v["values"][5].as_f64().unwrap_or(f64::NAN);
-        // The probe's sample and the cylinder angle answer the same SYNC; a stale probe
-        // sample (a late frame) is not this angle's.
-        let age = v["sample_age_ticks"][5].as_u64().unwrap_or(u64::MAX);
-        let f_now = num("gust_frequency_hz");
-        let angle = num("cylinder_angle_rad");
-        if age > 1
-            || !(probe.is_finite() && angle.is_finite())
-            || (f_now - frequency_hz).abs() > 0.02 * frequency_hz
-        {
-            continue;
+        if let Some(p) = ProbeSample::of(r).filter(|p| p.at_dwell(frequency_hz)) {
+            let e = dwells
+                .entry(key(u, frequency_hz))
+                .or_insert_with(|| (u, frequency_hz, HarmonicAccumulator::default()));
+            e.2.push(ratio * p.cylinder_angle_rad, p.probe_rad, p.airspeed_mps);
         }
-        let e = dwells
-            .entry(key(u, frequency_hz))
-            .or_insert_with(|| (u, frequency_hz, HarmonicAccumulator::default()));
-        e.2.push(ratio * angle, probe, num("airspeed_mps"));
+    };
+    gustrig_session::visit_session_items(
+        path,
+        &[Topic::Tick],
+        &mut |item| match item {
+            SessionItem::Tick(r) => take(r),
+            SessionItem::Message(m) if m.topic == Topic::Tick.name() => {
+                match serde_json::from_slice::<JsonTick>(m.data) {
+                    Ok(t) => take(&t.record()),
+                    Err(e) => {
+                        bad.get_or_insert_with(|| {
+                            format!("{name}: {} at {} ns: {e}", m.topic, m.log_time_ns)
+                        });
+                    }
+                }
+            }
+            _ => {}
+        },
+        &mut |_, _| {},
+    )
+    .map_err(bad_input)?;
+    match bad {
+        Some(e) => Err(bad_input(anyhow!(e))),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// The rig file with the calibration tables and the convection delay replaced.

@@ -2,7 +2,6 @@
 //! calibration from gust-probe dwells.
 
 mod gust;
-pub(crate) mod harmonics;
 mod model;
 mod rig_text;
 

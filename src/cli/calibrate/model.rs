@@ -19,8 +19,8 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::harmonics::HarmonicAccumulator;
 use crate::exit::{CmdResult, Failure, bad_input, runtime};
+use gustrig_model::harmonics::HarmonicAccumulator;
 
 /// Channels the predictor predicts (the gust angle, the sixth, is its input).
 const N: usize = 5;
@@ -286,7 +286,7 @@ fn predict(
                 for (c, line) in l.iter_mut().enumerate() {
                     let cut = anti_alias_hz(cfg, c);
                     for (h, j) in [(1.0, 0), (2.0, 2)] {
-                        let (g, ph) = super::harmonics::butterworth2(h * frequency_hz, cut);
+                        let (g, ph) = gustrig_model::harmonics::butterworth2(h * frequency_hz, cut);
                         // (s + i k) x g e^{i ph}: y = A sin(ψ + φ) with s + i k = A e^{iφ}.
                         let (s, k) = (line[j], line[j + 1]);
                         let (cs, sn) = (ph.cos(), ph.sin());

@@ -8,13 +8,13 @@ use clap::{Args, Subcommand};
 use gustrig_config::{KR_RANGE_N_PER_M, RigConfig, SupportSelect};
 use gustrig_model::ModelParams;
 
-use super::record::{Shard, parse_shard};
-use super::spec::{
-    Distribution, FlutterSweep, Harmonic, KrGrid, NormalShape, StaticSweep, Study, Sweep,
-};
 use crate::exit::{Failure, bad_input};
 use crate::rig_args::{DampingArg, check_range};
 use crate::simulate::OUTPUT_RATE_HZ;
+use gustrig_study::record::{Shard, parse_shard};
+use gustrig_study::spec::{
+    Distribution, FlutterSweep, Harmonic, KrGrid, NormalShape, StaticSweep, Study, Sweep,
+};
 
 #[derive(Debug, Subcommand)]
 pub enum StudyCommand {
@@ -144,7 +144,7 @@ pub struct RunArgs {
     /// Write the campaign as scheduler jobs under --out instead of running it: a Slurm job
     /// array with a merge job afterok on it (`submit.sh`), or a Kubernetes Indexed Job.
     #[arg(long, value_enum, requires = "shards", conflicts_with = "shard")]
-    pub emit: Option<super::emit::Emit>,
+    pub emit: Option<EmitArg>,
     /// Array tasks the campaign is split into (with --emit).
     #[arg(long, value_name = "N", requires = "emit")]
     pub shards: Option<usize>,
@@ -659,4 +659,20 @@ pub fn study(
             return Err(bad_input(anyhow!("study merge has no study of its own")));
         }
     })
+}
+
+/// `--emit`'s values (the engine's `Emit` knows no command line).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EmitArg {
+    Slurm,
+    K8s,
+}
+
+impl From<EmitArg> for gustrig_study::emit::Emit {
+    fn from(e: EmitArg) -> Self {
+        match e {
+            EmitArg::Slurm => Self::Slurm,
+            EmitArg::K8s => Self::K8s,
+        }
+    }
 }

@@ -4,13 +4,6 @@
 //! `summary.json` (with the paper's stated numbers beside ours) and `cases.json`.
 
 mod args;
-mod cases;
-mod emit;
-mod findings;
-mod paper;
-mod record;
-mod render;
-mod spec;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -19,13 +12,13 @@ use std::time::Instant;
 use anyhow::{Context as _, anyhow};
 use clap::Parser;
 use gustrig_config::{RigConfig, SupportSelect};
-use rayon::prelude::*;
 use serde_json::{Value, json};
 
 use crate::progress::Progress;
 pub use args::StudyCommand;
 use args::{HarmonicArgs, MergeArgs, RunArgs};
-use cases::Context;
+use gustrig_study::cases::Context;
+use gustrig_study::{emit, record, render, spec};
 use record::{CaseRecord, CasesFile};
 use spec::{Case, FORMAT_VERSION, RigIdentity, Spec, Study, fnv1a_hex};
 
@@ -42,7 +35,7 @@ pub fn run(c: StudyCommand) -> CmdResult {
     let threads = check_threads(run.threads)?;
     let (spec, ctx) = build(&c, &run.rig, run.damping)?;
     if let (Some(e), Some(n)) = (run.emit, run.shards) {
-        return emit_campaign(&spec, run, e, n);
+        return emit_campaign(&spec, run, e.into(), n);
     }
     if let Some(s) = run.shard
         && let Some(done) = complete_shard(&run.out, &spec, s)
@@ -167,7 +160,7 @@ fn create_dir(dir: &Path) -> Result<(), Failure> {
         .map_err(bad_input)
 }
 
-/// Runs the cases on a pool of `threads` workers (all cores by default), in case order.
+/// Runs the cases with the stderr bar.
 fn execute(
     spec: &Spec,
     ctx: &Context,
@@ -179,30 +172,8 @@ fn execute(
         cases.len(),
         "cases",
     );
-    let mut pool = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
-        pool = pool.num_threads(n);
-    }
-    let pool = pool.build().map_err(runtime)?;
-    let records = pool.install(|| {
-        cases
-            .par_iter()
-            .map(|(index, case)| {
-                let outcome = cases::run(spec, ctx, case);
-                progress.tick();
-                let (result, error) = match outcome {
-                    Ok(r) => (Some(r), None),
-                    Err(e) => (None, Some(e)),
-                };
-                CaseRecord {
-                    index: *index,
-                    label: case.label(),
-                    result,
-                    error,
-                }
-            })
-            .collect()
-    });
+    let records =
+        gustrig_study::execute(spec, ctx, cases, threads, &|| progress.tick()).map_err(runtime)?;
     progress.finish();
     Ok(records)
 }

@@ -9,6 +9,7 @@
 pub mod clearance;
 pub mod plan;
 pub mod predictor;
+pub mod probe;
 pub mod record;
 pub mod step;
 

@@ -14,6 +14,7 @@ pub mod aero;
 pub mod bibeam;
 pub mod error;
 pub mod gust;
+pub mod harmonics;
 pub mod linear;
 pub mod modes;
 pub mod numerics;

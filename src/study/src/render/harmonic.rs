@@ -5,12 +5,12 @@ use gustrig_model::SpanDistribution;
 use serde_json::{Map, Value, json};
 
 use super::{Rendered, View, axis_unit, num, split_unit};
-use crate::report::figure::{Figure, Panel, Series, Style};
-use crate::simulate::CHANNELS;
-use crate::study::cases::{CaseResult, HarmonicResult};
-use crate::study::findings::{Comparison, Peak, largest_in, peaks, short, strictly_increasing};
-use crate::study::paper;
-use crate::study::spec::{Case, Distribution, Harmonic};
+use crate::CHANNELS;
+use crate::cases::{CaseResult, HarmonicResult};
+use crate::findings::{Comparison, Peak, largest_in, peaks, short, strictly_increasing};
+use crate::paper;
+use crate::spec::{Case, Distribution, Harmonic};
+use gustrig_report::figure::{Figure, Panel, Series, Style};
 
 const ROOT: usize = 0;
 const MIDSPAN: usize = 1;

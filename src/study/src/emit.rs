@@ -9,7 +9,8 @@ use std::ffi::OsString;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context as _, anyhow};
+use crate::StudyError;
+use crate::error::invalid;
 
 /// Where each shard of a study writes: named by the study's identity and the shard's index,
 /// so a retry finds its own complete output (and skips) and two studies never mix.
@@ -18,7 +19,7 @@ pub fn shard_dir(out: &Path, study_id: &str, index: &str) -> PathBuf {
 }
 
 /// The scheduler scripts a campaign is emitted as.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Emit {
     Slurm,
     K8s,
@@ -26,13 +27,13 @@ pub enum Emit {
 
 /// This process's command line without `--emit`, `--shards`, `--shard`, `--out` and
 /// `--threads` (and their values), to which each task adds its own.
-fn base_args(args: &[OsString]) -> anyhow::Result<Vec<String>> {
+fn base_args(args: &[OsString]) -> Result<Vec<String>, StudyError> {
     let mut out = Vec::new();
     let mut it = args.iter();
     while let Some(a) = it.next() {
         let a = a
             .to_str()
-            .ok_or_else(|| anyhow!("--emit: argument {a:?} is not UTF-8"))?;
+            .ok_or_else(|| StudyError::Invalid(format!("--emit: argument {a:?} is not UTF-8")))?;
         let flag = a.split_once('=').map_or(a, |(f, _)| f);
         if ["--emit", "--shards", "--shard", "--out", "--threads"].contains(&flag) {
             if !a.contains('=') {
@@ -80,12 +81,9 @@ pub struct Campaign<'a> {
 }
 
 /// Writes the scripts under `out/slurm` or `out/k8s`; returns the line to submit them with.
-pub fn write(c: &Campaign<'_>, emit: Emit) -> anyhow::Result<String> {
+pub fn write(c: &Campaign<'_>, emit: Emit) -> Result<String, StudyError> {
     if !(1..=10_000).contains(&c.shards) {
-        return Err(anyhow!(
-            "--shards {}: expected 1 to 10000 array tasks",
-            c.shards
-        ));
+        invalid!("--shards {}: expected 1 to 10000 array tasks", c.shards);
     }
     let mut study = vec![c.exe.display().to_string()];
     study.extend(base_args(c.args)?);
@@ -94,8 +92,11 @@ pub fn write(c: &Campaign<'_>, emit: Emit) -> anyhow::Result<String> {
         Emit::Slurm => "slurm",
         Emit::K8s => "k8s",
     });
-    std::fs::create_dir_all(&dir)
-        .with_context(|| format!("--out: cannot create {}", dir.display()))?;
+    std::fs::create_dir_all(&dir).map_err(|source| StudyError::Io {
+        what: "--out: cannot create",
+        path: dir.clone(),
+        source,
+    })?;
     let shard_dirs: Vec<String> = (0..c.shards)
         .map(|i| {
             shard_dir(&c.out, c.study_id, &i.to_string())
@@ -112,7 +113,7 @@ pub fn write(c: &Campaign<'_>, emit: Emit) -> anyhow::Result<String> {
     };
     for (name, text) in &files {
         let path = dir.join(name);
-        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(&path, text).map_err(StudyError::writing(&path))?;
     }
     Ok(match emit {
         Emit::Slurm => format!(

@@ -11,7 +11,7 @@ use gustrig_config::{RigConfig, SensorKind};
 use super::data::{Kind, Session};
 use super::figure::{Figure, Panel, Series, Style};
 use super::figures::Built;
-use crate::calibrate::harmonics::{HarmonicAccumulator, Harmonics};
+use gustrig_model::harmonics::{HarmonicAccumulator, Harmonics};
 
 /// A probe that sees the gust fits its first harmonic at many σ; below this the probe is not
 /// fitted or not connected, and there is nothing to check.
@@ -46,11 +46,8 @@ fn rows(s: &Session, rig: &RigConfig) -> Vec<Row> {
             continue;
         };
         let mut acc = HarmonicAccumulator::default();
-        for [angle, probe, u, f_now] in samples {
-            // Only the dwell's own frequency: the ramp onto it is another gust.
-            if (f_now - f).abs() <= 0.02 * f {
-                acc.push(ratio * angle, *probe, *u);
-            }
+        for p in samples.iter().filter(|p| p.at_dwell(f)) {
+            acc.push(ratio * p.cylinder_angle_rad, p.probe_rad, p.airspeed_mps);
         }
         let Some(h) = acc.fit() else { continue };
         let h = h.unfiltered(f, cutoff);

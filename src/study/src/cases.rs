@@ -10,7 +10,7 @@ use gustrig_model::{
 use serde::{Deserialize, Serialize};
 
 use super::spec::{Case, Harmonic, NormalShape, Spec, Study, Sweep};
-use crate::simulate::{OUTPUT_RATE_HZ, channel_values};
+use crate::{OUTPUT_RATE_HZ, channel_values};
 
 /// One value per sensor channel, in the order of `simulate::CHANNELS`.
 pub type Channels = [f64; 5];

@@ -3,7 +3,6 @@
 
 use std::path::Path;
 
-use anyhow::anyhow;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -64,15 +63,22 @@ const LEGEND_WIDTH: u32 = 150;
 
 impl Figure {
     /// Writes `<stem>.png` and `<stem>.svg` into `dir`.
-    pub fn render(&self, dir: &Path) -> anyhow::Result<()> {
+    pub fn render(&self, dir: &Path) -> Result<(), crate::ReportError> {
         let size = (WIDTH, PANEL_HEIGHT * self.panels.len().max(1) as u32 + 40);
         let png = dir.join(format!("{}.png", self.stem));
         let svg = dir.join(format!("{}.svg", self.stem));
         draw(BitMapBackend::new(&png, size).into_drawing_area(), self)
-            .map_err(|e| anyhow!("{}: {e}", png.display()))?;
+            .map_err(|message| drawing(&png, message))?;
         draw(SVGBackend::new(&svg, size).into_drawing_area(), self)
-            .map_err(|e| anyhow!("{}: {e}", svg.display()))?;
+            .map_err(|message| drawing(&svg, message))?;
         Ok(())
+    }
+}
+
+fn drawing(path: &Path, message: String) -> crate::ReportError {
+    crate::ReportError::Draw {
+        path: path.to_path_buf(),
+        message,
     }
 }
 

@@ -9,11 +9,12 @@ use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, anyhow, bail};
 use serde::{Deserialize, Serialize};
 
 use super::cases::CaseResult;
 use super::spec::{FORMAT_VERSION, Spec};
+use crate::StudyError;
+use crate::error::invalid;
 
 pub const CASES_FILE: &str = "cases.json";
 const FORMAT: &str = "gustrig-study-cases";
@@ -214,25 +215,30 @@ impl CasesFile {
     }
 }
 
-pub fn write(dir: &Path, f: &CasesFile) -> anyhow::Result<()> {
+pub fn write(dir: &Path, f: &CasesFile) -> Result<(), StudyError> {
     let path = dir.join(CASES_FILE);
-    let text = serde_json::to_string(f).context("serialising the case results")?;
-    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
+    let text = serde_json::to_string(f).map_err(|source| StudyError::Json {
+        what: "serialising the case results".into(),
+        source,
+    })?;
+    std::fs::write(&path, text).map_err(StudyError::writing(&path))
 }
 
 /// Reads and checks one run's or shard's `cases.json` (errors name the directory).
-pub fn read(dir: &Path) -> anyhow::Result<CasesFile> {
+pub fn read(dir: &Path) -> Result<CasesFile, StudyError> {
     let path = dir.join(CASES_FILE);
-    let text = std::fs::read_to_string(&path).with_context(|| {
-        format!(
-            "{}: no {CASES_FILE} (expected the --out directory of a `gustrig study` run)",
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        StudyError::Invalid(format!(
+            "{}: no {CASES_FILE} (expected the --out directory of a `gustrig study` run): {e}",
             dir.display()
-        )
+        ))
     })?;
-    let f: CasesFile = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not a study case file", path.display()))?;
+    let f: CasesFile = serde_json::from_str(&text).map_err(|source| StudyError::Json {
+        what: format!("{}: not a study case file", path.display()),
+        source,
+    })?;
     if f.format != FORMAT || f.spec.format_version != FORMAT_VERSION {
-        bail!(
+        invalid!(
             "{}: format {} version {}, this gustrig reads {FORMAT} version {FORMAT_VERSION}",
             path.display(),
             f.format,
@@ -240,7 +246,7 @@ pub fn read(dir: &Path) -> anyhow::Result<CasesFile> {
         );
     }
     if f.study_id != f.spec.study_id() {
-        bail!(
+        invalid!(
             "{}: study_id {} does not match its own parameters (edited or damaged file)",
             path.display(),
             f.study_id
@@ -248,14 +254,14 @@ pub fn read(dir: &Path) -> anyhow::Result<CasesFile> {
     }
     let total = f.spec.cases().len();
     if f.total_cases != total {
-        bail!(
+        invalid!(
             "{}: total_cases {} but its parameters give {total} cases",
             path.display(),
             f.total_cases
         );
     }
     if let Some(c) = f.cases.iter().find(|c| c.index >= total) {
-        bail!(
+        invalid!(
             "{}: case index {} is outside the study's {total} cases",
             path.display(),
             c.index
@@ -265,13 +271,13 @@ pub fn read(dir: &Path) -> anyhow::Result<CasesFile> {
 }
 
 /// Joins shards of one study: same identity, every case exactly once.
-pub fn merge(inputs: Vec<(PathBuf, CasesFile)>) -> anyhow::Result<CasesFile> {
+pub fn merge(inputs: Vec<(PathBuf, CasesFile)>) -> Result<CasesFile, StudyError> {
     let Some((first_dir, first)) = inputs.first() else {
-        bail!("study merge: no input directories");
+        invalid!("study merge: no input directories");
     };
     for (dir, f) in &inputs[1..] {
         if f.study_id != first.study_id {
-            bail!(
+            invalid!(
                 "{}: a shard of another study (study_id {}, {}) than {} (study_id {}, {}): \
                  shards must come from the same command, parameters and rig",
                 dir.display(),
@@ -287,7 +293,7 @@ pub fn merge(inputs: Vec<(PathBuf, CasesFile)>) -> anyhow::Result<CasesFile> {
     for (dir, f) in &inputs {
         for c in &f.cases {
             if let Some((other, _)) = owner.get(&c.index) {
-                bail!(
+                invalid!(
                     "case {} ({}) is in both {} and {}: give each shard once",
                     c.index,
                     c.label,
@@ -319,7 +325,7 @@ pub fn merge(inputs: Vec<(PathBuf, CasesFile)>) -> anyhow::Result<CasesFile> {
                 list.join(",")
             )
         });
-        return Err(anyhow!(
+        invalid!(
             "{} of {} cases missing (case {}{}); shards given: {}{}",
             missing.len(),
             first.total_cases,
@@ -331,7 +337,7 @@ pub fn merge(inputs: Vec<(PathBuf, CasesFile)>) -> anyhow::Result<CasesFile> {
             },
             given.join(", "),
             again.unwrap_or_default()
-        ));
+        );
     }
     let cases = owner.into_values().map(|(_, c)| c).collect();
     Ok(CasesFile::new(first.spec.clone(), None, cases))

@@ -4,9 +4,11 @@
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
-use anyhow::{Context, anyhow};
+use gustrig_control::probe::ProbeSample;
 use gustrig_session::{SessionItem, visit_session_items};
 use gustrig_telemetry::Topic;
+
+use crate::ReportError;
 use serde::Deserialize;
 
 /// Channels the predictor models (the gust angle, the sixth, is its input).
@@ -80,16 +82,12 @@ pub struct Session {
     /// The run's trips (tick, sentence, the tick of the re-arm that followed), in order: a
     /// trip not re-armed ended the run, and the report says at the top that it is partial.
     pub trips: Vec<(u64, String, Option<u64>)>,
-    /// Per segment, the recording ticks with a turning cylinder and a fresh gust-probe sample:
-    /// (cylinder angle rad, probe rad, airspeed m/s, gust frequency Hz), for the calibration
-    /// check (typed blocks only: sessions from v3 on).
-    pub probe: BTreeMap<u32, Vec<[f64; 4]>>,
+    /// Per segment, the recording ticks' fresh gust-probe samples with a turning cylinder,
+    /// for the calibration check (typed blocks only: sessions from v3 on).
+    pub probe: BTreeMap<u32, Vec<ProbeSample>>,
     /// The session's own rig file, when the report needs it (a clearance, probe dwells).
     pub rig: Option<gustrig_config::RigConfig>,
 }
-
-/// The gust probe's record channel (CHANNELS order).
-pub const PROBE: usize = 5;
 
 #[derive(Deserialize)]
 struct Tick {
@@ -110,7 +108,8 @@ struct Prediction {
 /// The paper's DAQ rate, used when the session metadata does not say.
 const DEFAULT_RATE_HZ: f64 = 256.0;
 
-pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<Session> {
+/// Reads the session at `path` for its report; `progress` gets (bytes read, total).
+pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> Result<Session, ReportError> {
     let mut results = Vec::new();
     // (tick, segment, values, gust frequency) of recording ticks, in order.
     let mut ticks: Vec<(u64, u32, [f64; N], f64)> = Vec::new();
@@ -119,7 +118,7 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
     let mut clearance = Vec::new();
     let mut trips: Vec<(u64, String)> = Vec::new();
     let mut rearms: Vec<u64> = Vec::new();
-    let mut probe: BTreeMap<u32, Vec<[f64; 4]>> = BTreeMap::new();
+    let mut probe: BTreeMap<u32, Vec<ProbeSample>> = BTreeMap::new();
     let (tick_t, pred_t, res_t, clear_t, event_t) = (
         Topic::Tick.name(),
         Topic::Prediction.name(),
@@ -142,20 +141,8 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
                 SessionItem::Tick(r) => {
                     if r.recording {
                         ticks.push((r.tick, r.segment, first_n(&r.values), r.gust_frequency_hz));
-                        // The probe's sample and the cylinder angle answer the same SYNC; a
-                        // stale sample (a late frame) is not this angle's.
-                        let p = r.values[PROBE];
-                        if r.gust_frequency_hz > 0.0
-                            && r.sample_age_ticks[PROBE] <= 1
-                            && p.is_finite()
-                            && r.cylinder_angle_rad.is_finite()
-                        {
-                            probe.entry(r.segment).or_default().push([
-                                r.cylinder_angle_rad,
-                                p,
-                                r.airspeed_mps,
-                                r.gust_frequency_hz,
-                            ]);
+                        if let Some(p) = ProbeSample::of(r) {
+                            probe.entry(r.segment).or_default().push(p);
                         }
                     }
                     return;
@@ -210,7 +197,10 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
         },
         progress,
     )
-    .with_context(|| format!("reading {}", path.display()))?;
+    .map_err(|source| ReportError::Read {
+        path: path.to_path_buf(),
+        source: Box::new(source),
+    })?;
 
     // A trip the operator re-armed from did not end the run: noted, not partial.
     let trips: Vec<(u64, String, Option<u64>)> = trips
@@ -222,11 +212,10 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> anyhow::Result<S
         .collect();
     // A run that tripped before its first point ended still gets a (partial) report.
     if results.is_empty() && trips.is_empty() {
-        return Err(anyhow!(
-            "{}: no {} messages: nothing to report",
-            path.display(),
-            res_t
-        ));
+        return Err(ReportError::NothingToReport {
+            path: path.to_path_buf(),
+            topic: res_t,
+        });
     }
     let sample_rate_hz = metadata
         .get("tick_period_ns")

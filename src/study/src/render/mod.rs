@@ -9,14 +9,14 @@ mod sweep;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use anyhow::Context;
 use serde_json::{Value, json};
 
 use super::cases::CaseResult;
 use super::findings::Comparison;
 use super::record::{self, CASES_FILE, CasesFile};
 use super::spec::{Case, Study};
-use crate::report::figure::Figure;
+use crate::StudyError;
+use gustrig_report::figure::Figure;
 
 pub const SUMMARY_FILE: &str = "summary.json";
 
@@ -31,6 +31,7 @@ pub struct Rendered {
 }
 
 /// A complete study's cases in case order, with their results (`None` for a failed case).
+#[derive(Debug)]
 pub struct View<'a> {
     pub items: Vec<(Case, Option<&'a CaseResult>)>,
 }
@@ -55,7 +56,7 @@ impl<'a> View<'a> {
 
 /// Writes everything for a complete study (an unsharded run or a merge) and returns the
 /// summary it wrote.
-pub fn write_complete(dir: &Path, f: &CasesFile) -> anyhow::Result<Value> {
+pub fn write_complete(dir: &Path, f: &CasesFile) -> Result<Value, StudyError> {
     record::write(dir, f)?;
     let view = View::new(f);
     let r = match &f.spec.study {
@@ -71,11 +72,14 @@ pub fn write_complete(dir: &Path, f: &CasesFile) -> anyhow::Result<Value> {
     let mut files = vec![CASES_FILE.to_string(), SUMMARY_FILE.to_string()];
     for (name, text) in &r.csv {
         let path = dir.join(name);
-        std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(&path, text).map_err(StudyError::writing(&path))?;
         files.push(name.clone());
     }
     for fig in &r.figures {
-        fig.render(dir)?;
+        fig.render(dir).map_err(|source| StudyError::Figure {
+            path: dir.to_path_buf(),
+            source,
+        })?;
         files.push(format!("{}.png", fig.stem));
         files.push(format!("{}.svg", fig.stem));
     }
@@ -97,7 +101,7 @@ pub fn write_complete(dir: &Path, f: &CasesFile) -> anyhow::Result<Value> {
 
 /// A shard writes its cases and a summary that says what it is; the figures come from the
 /// merge, since a slice of a curve is not the paper's figure.
-pub fn write_shard(dir: &Path, f: &CasesFile) -> anyhow::Result<Value> {
+pub fn write_shard(dir: &Path, f: &CasesFile) -> Result<Value, StudyError> {
     record::write(dir, f)?;
     let summary = json!({
         "study": f.spec.study.kind(),
@@ -122,11 +126,14 @@ fn failed(f: &CasesFile) -> Value {
         .collect()
 }
 
-fn write_summary(dir: &Path, v: &Value) -> anyhow::Result<()> {
+fn write_summary(dir: &Path, v: &Value) -> Result<(), StudyError> {
     let path = dir.join(SUMMARY_FILE);
-    let mut text = serde_json::to_string_pretty(v).context("serialising the summary")?;
+    let mut text = serde_json::to_string_pretty(v).map_err(|source| StudyError::Json {
+        what: "serialising the summary".into(),
+        source,
+    })?;
     text.push('\n');
-    std::fs::write(&path, text).with_context(|| format!("writing {}", path.display()))
+    std::fs::write(&path, text).map_err(StudyError::writing(&path))
 }
 
 /// `root_displacement_m` -> (`root_displacement`, `m`): column names put the statistic

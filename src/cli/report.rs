@@ -1,15 +1,5 @@
-//! `gustrig report SESSION.mcap --out DIR`: theory-versus-test figures of a session, as in the
-//! paper: RMS per point, frequency responses of the harmonic points, their time histories and
-//! spectra, and sweep PSDs averaged over sweep periods. PNG, SVG and CSV per figure and an
-//! `index.html` tying them together.
-
-mod data;
-/// Shared with `study`, which draws its figures with the same helpers.
-pub mod figure;
-mod figures;
-mod flutter;
-mod gust_cal;
-mod html;
+//! `gustrig report SESSION.mcap --out DIR`: the arguments, the progress line and the files of
+//! `gustrig-report`'s figures and index page.
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -39,13 +29,13 @@ pub fn run(a: ReportArgs) -> CmdResult {
         )));
     }
     let mut progress = Progress::new(&a.session);
-    let session = data::load(&a.session, &mut |done, total| progress.update(done, total))
+    let session = gustrig_report::load(&a.session, &mut |done, total| progress.update(done, total))
         .map_err(bad_input)?;
     progress.finish();
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("creating {}", a.out.display()))
         .map_err(runtime)?;
-    let figs = figures::build(&session);
+    let figs = gustrig_report::build(&session);
     let mut written = Vec::new();
     for (i, f) in figs.iter().enumerate() {
         if progress.shown {
@@ -57,7 +47,7 @@ pub fn run(a: ReportArgs) -> CmdResult {
     }
     write(
         &a.out.join("index.html"),
-        &html::index(&a.session, &session, &written),
+        &gustrig_report::index(&a.session, &session, &written),
     )?;
     println!(
         "report: {} figures for {} points in {}",

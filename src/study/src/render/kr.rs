@@ -4,11 +4,11 @@
 use serde_json::{Value, json};
 
 use super::{Rendered, View, num, opt};
-use crate::report::figure::{Figure, Panel, Series, Style};
-use crate::study::cases::CaseResult;
-use crate::study::findings::{Comparison, short, short_opt, spread, strictly_decreasing};
-use crate::study::paper;
-use crate::study::spec::{Case, FlutterSweep, StaticSweep};
+use crate::cases::CaseResult;
+use crate::findings::{Comparison, short, short_opt, spread, strictly_decreasing};
+use crate::paper;
+use crate::spec::{Case, FlutterSweep, StaticSweep};
+use gustrig_report::figure::{Figure, Panel, Series, Style};
 
 fn series(name: String, x: Vec<f64>, y: Vec<f64>, colour: usize) -> Series {
     Series {

@@ -6,12 +6,12 @@ use gustrig_model::signal::averaged_psd;
 use serde_json::{Map, json};
 
 use super::{Rendered, View, axis_unit, num, split_unit};
-use crate::report::figure::{Figure, Panel, Series, Style};
-use crate::simulate::{CHANNELS, OUTPUT_RATE_HZ};
-use crate::study::cases::{CaseResult, SweepResult, period_samples};
-use crate::study::findings::{Comparison, spread, strictly_decreasing};
-use crate::study::paper;
-use crate::study::spec::{Case, Sweep};
+use crate::cases::{CaseResult, SweepResult, period_samples};
+use crate::findings::{Comparison, spread, strictly_decreasing};
+use crate::paper;
+use crate::spec::{Case, Sweep};
+use crate::{CHANNELS, OUTPUT_RATE_HZ};
+use gustrig_report::figure::{Figure, Panel, Series, Style};
 
 const ROOT: usize = 0;
 const MIDSPAN: usize = 1;

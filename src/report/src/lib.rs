@@ -1,0 +1,19 @@
+#![forbid(unsafe_code)]
+//! Theory-versus-test figures of a session, as in the paper: RMS per point, frequency
+//! responses of the harmonic points, their time histories and spectra, sweep PSDs averaged
+//! over sweep periods, the gust calibration check and the flutter-test figures. PNG, SVG and
+//! CSV per figure and an `index.html` tying them together. The binary's `report` command is
+//! this crate's arguments and file writing; `study` draws its figures with [`figure`].
+
+mod data;
+mod error;
+pub mod figure;
+mod figures;
+mod flutter;
+mod gust_cal;
+mod html;
+
+pub use data::{Session, load};
+pub use error::ReportError;
+pub use figures::{Built, build};
+pub use html::index;
