@@ -4,6 +4,7 @@
 //! session's model numerics are this build's (`verify.rs`); `--rig` swaps the model
 //! parameters and reports old prediction, new prediction and measurement per point.
 
+mod campaign;
 mod inputs;
 mod verify;
 
@@ -28,9 +29,14 @@ use inputs::frames_of;
 use verify::{PredictionCheck, PredictionDiff, first_difference, prediction_check};
 
 #[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct ReplayArgs {
-    /// Session log written by `gustrig run`.
-    pub session: PathBuf,
+    #[command(subcommand)]
+    pub merge: Option<campaign::MergeCommand>,
+    /// Session log written by `gustrig run`, or a directory of them (a campaign: each
+    /// `*.mcap` in it, in name order, with `--rig`, into one `--table`).
+    #[arg(required = true)]
+    pub session: Option<PathBuf>,
     /// Re-run the predictor with this rig description instead of the logged one.
     #[arg(long, value_name = "FILE")]
     pub rig: Option<PathBuf>,
@@ -42,9 +48,35 @@ pub struct ReplayArgs {
     /// Write the replayed session (with the new predictions) here.
     #[arg(long, value_name = "NEW.mcap")]
     pub out: Option<PathBuf>,
-    /// Replace an existing --out file (never the session or the --rig file).
+    /// Replace an existing --out or --table file (never a session or the --rig file).
     #[arg(long)]
     pub force: bool,
+    /// A campaign directory: replay only shard I of N of its sessions (index % N == I, in
+    /// name order); `auto` takes it from SLURM_ARRAY_TASK_ID/_COUNT or a Kubernetes
+    /// JOB_COMPLETION_INDEX with JOB_COMPLETIONS. Join the shards' tables with
+    /// `gustrig replay merge`.
+    #[arg(long, value_name = "I/N|auto", value_parser = gustrig_study::record::parse_shard)]
+    pub shard: Option<gustrig_study::record::Shard>,
+    /// A campaign directory: write the per-session, per-point RMS table here (JSON).
+    #[arg(long, value_name = "TABLE.json")]
+    pub table: Option<PathBuf>,
+}
+
+/// One session's replay: what was compared and, per recorded point, the RMS (about zero) of
+/// measured, logged-predicted and newly predicted values per channel.
+struct Replayed {
+    ticks: usize,
+    check: PredictionCheck,
+    totals: PredictionTotals,
+    points: Vec<PointRms>,
+}
+
+struct PointRms {
+    segment: u32,
+    label: String,
+    samples: u64,
+    /// Per channel: measured, logged prediction, new prediction.
+    rms: [[f64; 3]; 5],
 }
 
 /// The tick a logged message belongs to.
@@ -60,15 +92,100 @@ struct LoggedPredicted {
 }
 
 pub fn run(a: ReplayArgs) -> CmdResult {
+    if let Some(m) = a.merge {
+        return campaign::merge(m);
+    }
+    let Some(session) = a.session.clone() else {
+        return Err(bad_input(anyhow!(
+            "replay: expected a session file or a directory of them"
+        )));
+    };
+    if session.is_dir() {
+        return campaign::run(&a, &session);
+    }
+    for (flag, given) in [
+        ("--shard", a.shard.is_some()),
+        ("--table", a.table.is_some()),
+    ] {
+        if given {
+            return Err(bad_input(anyhow!(
+                "{flag}: only for a directory of sessions ({} is a file)",
+                session.display()
+            )));
+        }
+    }
     if let Some(out) = &a.out {
-        let mut inputs = vec![("the session", a.session.as_path())];
+        let mut inputs = vec![("the session", session.as_path())];
         if let Some(r) = &a.rig {
             inputs.push(("--rig", r.as_path()));
         }
         crate::outputs::guard("--out", out, &inputs, a.force)?;
     }
-    let s = gustrig_session::read_session_records(&a.session).map_err(bad_input)?;
-    let name = a.session.display().to_string();
+    let r = replay(&a, &session)?;
+    let PredictionTotals {
+        diff,
+        compared,
+        unlogged,
+        ..
+    } = &r.totals;
+    let (compared, unlogged) = (*compared, *unlogged);
+    let name = session.display();
+    if a.verify {
+        // A check that compared nothing proves nothing.
+        if compared == 0 && r.ticks > 0 {
+            return Err(Failure::Runtime(anyhow!(
+                "replay cannot verify {name}: its {} ticks have no logged prediction to \
+                 compare with",
+                r.ticks
+            )));
+        }
+        let skipped = if unlogged > 0 {
+            format!(" ({unlogged} ticks had no logged prediction)")
+        } else {
+            String::new()
+        };
+        match &r.check {
+            PredictionCheck::Bitwise => println!(
+                "replay verified: {} TickRecords and {compared} predictions identical to the \
+                 log, bit for bit{skipped}",
+                r.ticks
+            ),
+            PredictionCheck::Closeness(why) => {
+                println!(
+                    "replay verified: {} TickRecords identical to the log, bit for bit; \
+                     {compared} predictions compared{skipped}",
+                    r.ticks
+                );
+                println!(
+                    "predictions not compared bit for bit: {why}; another model numerics may \
+                     legitimately differ in the last bits"
+                );
+                println!("{}", diff.report(&gustrig_control::record::CHANNELS));
+            }
+        }
+        return Ok(());
+    }
+    println!(
+        "per point RMS (about zero) per channel: measured | logged prediction | new prediction"
+    );
+    let names = gustrig_control::record::CHANNELS;
+    for p in &r.points {
+        println!("{}", p.label);
+        for (c, a3) in p.rms.iter().enumerate() {
+            println!(
+                "  {:<26} {:>11.4e} | {:>11.4e} | {:>11.4e}",
+                names[c], a3[0], a3[1], a3[2]
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Replays `session` with `a`'s options (`--rig`, `--verify`, `--out`); the caller has
+/// checked the output path.
+fn replay(a: &ReplayArgs, session: &std::path::Path) -> Result<Replayed, Failure> {
+    let s = gustrig_session::read_session_records(session).map_err(bad_input)?;
+    let name = session.display().to_string();
     let inputs = StepInputs::read(&s, &name)?;
     let plan = &inputs.plan;
     let logged_cfg = attached(&s, &name, "rig.toml", RigConfig::from_toml_str)?;
@@ -224,71 +341,32 @@ pub fn run(a: ReplayArgs) -> CmdResult {
         (result, stage_result)
     });
     controller_result?;
-    let PredictionTotals {
-        diff,
-        rms,
-        n_rec,
-        compared,
-        unlogged,
-    } = predictor_result?;
-    if a.verify {
-        // A check that compared nothing proves nothing.
-        if compared == 0 && !ticks.is_empty() {
-            return Err(Failure::Runtime(anyhow!(
-                "replay cannot verify {name}: its {} ticks have no logged prediction to \
-                 compare with",
-                ticks.len()
-            )));
-        }
-        let skipped = if unlogged > 0 {
-            format!(" ({unlogged} ticks had no logged prediction)")
-        } else {
-            String::new()
-        };
-        match &check {
-            PredictionCheck::Bitwise => println!(
-                "replay verified: {} TickRecords and {compared} predictions identical to the \
-                 log, bit for bit{skipped}",
-                ticks.len()
-            ),
-            PredictionCheck::Closeness(why) => {
-                println!(
-                    "replay verified: {} TickRecords identical to the log, bit for bit; \
-                     {compared} predictions compared{skipped}",
-                    ticks.len()
-                );
-                println!(
-                    "predictions not compared bit for bit: {why}; another model numerics may \
-                     legitimately differ in the last bits"
-                );
-                println!("{}", diff.report(&gustrig_control::record::CHANNELS));
+    let totals = predictor_result?;
+    let points = totals
+        .rms
+        .iter()
+        .map(|(seg, acc)| {
+            let samples = totals.n_rec.get(seg).copied().unwrap_or(0);
+            let n = samples.max(1) as f64;
+            let label = plan
+                .segments
+                .get(*seg as usize)
+                .map(|s| s.label.clone())
+                .unwrap_or_else(|| "?".into());
+            PointRms {
+                segment: *seg,
+                label,
+                samples,
+                rms: acc.map(|a3| a3.map(|v| (v / n).sqrt())),
             }
-        }
-        return Ok(());
-    }
-    println!(
-        "per point RMS (about zero) per channel: measured | logged prediction | new prediction"
-    );
-    let names = gustrig_control::record::CHANNELS;
-    for (seg, acc) in &rms {
-        let n = n_rec.get(seg).copied().unwrap_or(1).max(1) as f64;
-        let label = plan
-            .segments
-            .get(*seg as usize)
-            .map(|s| s.label.as_str())
-            .unwrap_or("?");
-        println!("{label}");
-        for (c, a3) in acc.iter().enumerate() {
-            println!(
-                "  {:<26} {:>11.4e} | {:>11.4e} | {:>11.4e}",
-                names[c],
-                (a3[0] / n).sqrt(),
-                (a3[1] / n).sqrt(),
-                (a3[2] / n).sqrt()
-            );
-        }
-    }
-    Ok(())
+        })
+        .collect();
+    Ok(Replayed {
+        ticks: ticks.len(),
+        check,
+        totals,
+        points,
+    })
 }
 
 const JOB_BATCH: usize = 256;
