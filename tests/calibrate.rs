@@ -396,3 +396,198 @@ fn model_updating_recovers_the_truth_stiffness_and_damping_from_the_ten_minute_p
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--fit wing.span_m"));
 }
+
+/// A campaign fitted session by session: the gust scale of a session whose generator made 80 %
+/// of the gust comes out 0.8 of the others' (the model's own errors cancel in the ratio); two
+/// shards (one from a Slurm array's environment) merge to the unsharded table byte for byte.
+#[test]
+fn per_session_fits_of_a_campaign_shard_and_merge_to_the_same_table() {
+    let dir = scratch("calibrate-campaign");
+    let sessions = dir.join("sessions");
+    std::fs::create_dir_all(&sessions).expect("sessions dir");
+    let plan = dir.join("plan.toml");
+    std::fs::write(
+        &plan,
+        r#"
+[plan]
+name = "dwells"
+[[point]]
+kind = "harmonic"
+airspeed_mps = 18.5
+frequencies_hz = [8.0, 12.5]
+settle_s = 2.0
+record_s = 2.0
+"#,
+    )
+    .expect("plan");
+    let text = std::fs::read_to_string("rig-config/duke-hale.toml").expect("rig");
+    let weak = dir.join("rig-weak-gust.toml");
+    let changed = text.replace("gust_amplitude_scale = 1.0", "gust_amplitude_scale = 0.8");
+    assert_ne!(changed, text);
+    std::fs::write(&weak, changed).expect("rig");
+    let p = |x: &std::path::Path| x.to_str().expect("utf8").to_string();
+    for (name, rig, seed) in [
+        ("a.mcap", "rig-config/duke-hale.toml".to_string(), "1"),
+        ("b.mcap", p(&weak), "2"),
+        ("c.mcap", "rig-config/duke-hale.toml".to_string(), "3"),
+    ] {
+        ok(&gustrig(&[
+            "run",
+            "--plan",
+            &p(&plan),
+            "--rig",
+            &rig,
+            "--seed",
+            seed,
+            "--out",
+            &p(&sessions.join(name)),
+        ]));
+    }
+    let args = |table: &std::path::Path, shard: Option<&str>| {
+        let mut v = vec![
+            "calibrate".to_string(),
+            "model".into(),
+            p(&sessions),
+            "--rig".into(),
+            "rig-config/duke-hale.toml".into(),
+            "--fit".into(),
+            "gust.amplitude_scale".into(),
+            "--per-session".into(),
+            "--table".into(),
+            p(table),
+        ];
+        if let Some(s) = shard {
+            v.extend(["--shard".into(), s.into()]);
+        }
+        v
+    };
+    let full = dir.join("full.json");
+    ok(&gustrig(&refs(&args(&full, None))));
+    let t: Value = serde_json::from_slice(&std::fs::read(&full).expect("table")).expect("JSON");
+    let rows = t["rows"].as_array().expect("rows");
+    assert_eq!(rows.len(), 3, "{t}");
+    let scale = |i: usize| {
+        let q = &rows[i]["parameters"][0];
+        assert_eq!(q["key"], "gust.amplitude_scale");
+        assert_eq!(q["determined"], true, "{q}");
+        q["fitted"].as_f64().expect("fitted")
+    };
+    let (a, b, c) = (scale(0), scale(1), scale(2));
+    assert!(
+        (a / c - 1.0).abs() < 0.01,
+        "same generator, other noise: {a} vs {c}"
+    );
+    assert!(
+        (b / a - 0.8).abs() < 0.016,
+        "the weak generator's session: {b} against {a}"
+    );
+    assert_eq!(rows[1]["session"], "b.mcap");
+    assert_eq!(rows[1]["dwells"], 2);
+
+    let (t0, t1) = (dir.join("t0.json"), dir.join("t1.json"));
+    ok(&gustrig(&refs(&args(&t0, Some("0/2")))));
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_gustrig"))
+        .args(args(&t1, Some("auto")))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env("SLURM_ARRAY_TASK_ID", "1")
+        .env("SLURM_ARRAY_TASK_COUNT", "2")
+        .output()
+        .expect("run gustrig");
+    ok(&o);
+    let merged = dir.join("merged.json");
+    let o = gustrig(&["calibrate", "merge", &p(&t0), "--out", &p(&merged)]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("--array=1"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    ok(&gustrig(&[
+        "calibrate",
+        "merge",
+        &p(&t0),
+        &p(&t1),
+        "--out",
+        &p(&merged),
+    ]));
+    assert_eq!(
+        std::fs::read(&merged).expect("merged"),
+        std::fs::read(&full).expect("full")
+    );
+    // A replay table is not a calibration table.
+    let o = gustrig(&[
+        "calibrate",
+        "merge",
+        &p(&plan),
+        "--out",
+        &p(&dir.join("x.json")),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+
+    // One fit over the whole directory still writes a fitted rig file.
+    let fitted = dir.join("fitted.toml");
+    ok(&gustrig(&[
+        "calibrate",
+        "model",
+        &p(&sessions),
+        "--rig",
+        "rig-config/duke-hale.toml",
+        "--fit",
+        "gust.amplitude_scale",
+        "--out",
+        &p(&fitted),
+    ]));
+    assert!(
+        std::fs::read_to_string(&fitted)
+            .expect("fitted")
+            .contains("fitted by `gustrig calibrate model`")
+    );
+    for bad in [
+        // --shard only with --per-session; --per-session needs --table and a directory.
+        vec![
+            "calibrate",
+            "model",
+            "x",
+            "--rig",
+            "r",
+            "--fit",
+            "gust.amplitude_scale",
+            "--out",
+            "o",
+            "--shard",
+            "0/2",
+        ],
+        vec![
+            "calibrate",
+            "model",
+            "x",
+            "--rig",
+            "r",
+            "--fit",
+            "gust.amplitude_scale",
+            "--per-session",
+        ],
+    ] {
+        assert_eq!(gustrig(&bad).status.code(), Some(2), "{bad:?}");
+    }
+    let one = p(&sessions.join("a.mcap"));
+    let o = gustrig(&[
+        "calibrate",
+        "model",
+        &one,
+        "--rig",
+        "rig-config/duke-hale.toml",
+        "--fit",
+        "gust.amplitude_scale",
+        "--per-session",
+        "--table",
+        &p(&dir.join("y.json")),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("not a directory"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn refs(v: &[String]) -> Vec<&str> {
+    v.iter().map(String::as_str).collect()
+}

@@ -3,6 +3,7 @@
 
 mod bench;
 mod calibrate;
+mod campaign_table;
 mod can_cmd;
 mod clearance_cmd;
 mod config_cmd;

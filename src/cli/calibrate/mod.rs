@@ -3,6 +3,7 @@
 
 mod gust;
 mod model;
+mod model_campaign;
 mod rig_text;
 
 use clap::Subcommand;
@@ -17,12 +18,16 @@ pub enum CalibrateCommand {
     /// Fit rig-file parameters (stiffness, damping, support, gust scale) to the sessions'
     /// harmonic dwells; write the fitted rig file with σ and correlations.
     Model(model::ModelArgs),
+    /// Join the tables of `calibrate model DIR --per-session --shard I/N` runs into the
+    /// campaign's table.
+    Merge(crate::campaign_table::MergeArgs),
 }
 
 pub fn run(c: CalibrateCommand) -> CmdResult {
     match c {
         CalibrateCommand::Gust(a) => gust::run(a),
         CalibrateCommand::Model(a) => model::run(a),
+        CalibrateCommand::Merge(m) => model_campaign::merge(m),
     }
 }
 

@@ -27,7 +27,8 @@ const N: usize = 5;
 
 #[derive(Debug, Args)]
 pub struct ModelArgs {
-    /// Sessions with harmonic dwells (e.g. rig-config/plans/ten-minutes.toml).
+    /// Sessions with harmonic dwells (e.g. rig-config/plans/ten-minutes.toml); a directory
+    /// stands for the `*.mcap` files in it, in name order.
     #[arg(required = true)]
     pub sessions: Vec<PathBuf>,
     /// The rig file whose parameters are updated.
@@ -38,12 +39,24 @@ pub struct ModelArgs {
     /// root.kr_n_per_m (the sessions' support), gust.amplitude_scale.
     #[arg(long, value_delimiter = ',', required = true)]
     pub fit: Vec<String>,
-    #[arg(long)]
-    pub out: PathBuf,
+    /// The fitted rig file (one fit over all the sessions' dwells).
+    #[arg(long, required_unless_present = "per_session")]
+    pub out: Option<PathBuf>,
     #[arg(long)]
     pub force: bool,
     #[arg(long)]
     pub json: bool,
+    /// Fit each session of one campaign directory on its own, into --table (a row per
+    /// session: the fitted values, σ, residuals), instead of one fit into --out.
+    #[arg(long, requires = "table", conflicts_with = "out")]
+    pub per_session: bool,
+    /// With --per-session: the campaign's table (JSON); shards join with `calibrate merge`.
+    #[arg(long, value_name = "TABLE.json")]
+    pub table: Option<PathBuf>,
+    /// With --per-session: fit only shard I of N of the directory's sessions (index % N ==
+    /// I); `auto` from SLURM_ARRAY_TASK_ID/_COUNT or JOB_COMPLETION_INDEX/JOB_COMPLETIONS.
+    #[arg(long, value_name = "I/N|auto", requires = "per_session", value_parser = gustrig_study::record::parse_shard)]
+    pub shard: Option<gustrig_study::record::Shard>,
 }
 
 const KEYS: [&str; 7] = [
@@ -70,7 +83,7 @@ struct Dwell {
     sigma: [f64; N],
 }
 
-struct SessionData {
+pub(super) struct SessionData {
     name: String,
     plan: TestPlan,
     records: Vec<TickRecord>,
@@ -79,15 +92,15 @@ struct SessionData {
     dwells: Vec<Dwell>,
 }
 
-#[derive(Debug, Serialize)]
-struct ParamOut {
-    key: String,
-    initial: f64,
-    fitted: f64,
-    sigma: f64,
+#[derive(Debug, Clone, Serialize)]
+pub(super) struct ParamOut {
+    pub key: String,
+    pub initial: f64,
+    pub fitted: f64,
+    pub sigma: f64,
     /// σ relative to the fitted value above 20 % or a correlation above 0.95: the dwells do
     /// not determine it.
-    determined: bool,
+    pub determined: bool,
 }
 
 #[derive(Debug, Serialize)]
@@ -127,7 +140,11 @@ fn lines(values: &mut dyn Iterator<Item = (f64, [f64; N])>) -> Option<([[f64; 4]
 /// equilibrium to settle (the record itself then averages whole cycles).
 const LEAD_TICKS: usize = 3 * 256;
 
-fn read_session(path: &std::path::Path, index: usize, ratio: f64) -> Result<SessionData, Failure> {
+pub(super) fn read_session(
+    path: &std::path::Path,
+    index: usize,
+    ratio: f64,
+) -> Result<SessionData, Failure> {
     let name = path.display().to_string();
     let s = gustrig_session::read_session(path).map_err(bad_input)?;
     let inputs = crate::replay::StepInputs::read(&s, &name)?;
@@ -347,50 +364,29 @@ fn residual_rms(
     m
 }
 
-pub fn run(a: ModelArgs) -> CmdResult {
-    let wall = std::time::Instant::now();
-    let mut inputs: Vec<(&str, &std::path::Path)> = vec![("--rig", a.rig.as_path())];
-    for s in &a.sessions {
-        inputs.push(("the session", s.as_path()));
-    }
-    crate::outputs::guard("--out", &a.out, &inputs, a.force)?;
-    for k in &a.fit {
-        if !KEYS.contains(&k.as_str()) {
-            return Err(bad_input(anyhow!(
-                "--fit {k}: expected keys among {}",
-                KEYS.join(", ")
-            )));
-        }
-    }
-    let mut keys = a.fit.clone();
-    keys.dedup();
-    let rig_text = std::fs::read_to_string(&a.rig)
-        .with_context(|| format!("reading {}", a.rig.display()))
-        .map_err(bad_input)?;
-    let base =
-        RigConfig::from_toml_str(&rig_text, &a.rig.display().to_string()).map_err(bad_input)?;
-    let ratio = base.gust_generator.frequency_ratio;
-    let sessions: Vec<SessionData> = a
-        .sessions
-        .iter()
-        .enumerate()
-        .map(|(i, p)| read_session(p, i, ratio))
-        .collect::<Result<_, _>>()?;
+/// Levenberg–Marquardt on the parameters' relative changes over every dwell of `sessions`;
+/// σ and correlations from the Jacobian at the optimum.
+pub(super) fn fit(
+    base: &RigConfig,
+    keys: &[String],
+    sessions: &[SessionData],
+    ratio: f64,
+) -> Result<Fit, Failure> {
     let dwells: Vec<&Dwell> = sessions.iter().flat_map(|s| s.dwells.iter()).collect();
     if dwells.len() < keys.len() {
         return Err(bad_input(anyhow!(
             "{}: {} harmonic dwell(s) for {} parameter(s): model updating needs harmonic points \
              (e.g. rig-config/plans/ten-minutes.toml)",
-            a.sessions
+            sessions
                 .iter()
-                .map(|p| p.display().to_string())
+                .map(|s| s.name.as_str())
                 .collect::<Vec<_>>()
                 .join(", "),
             dwells.len(),
             keys.len()
         )));
     }
-    let eval = |x: &[f64]| predict(&base, &keys, x, &sessions, &dwells, ratio);
+    let eval = |x: &[f64]| predict(base, keys, x, sessions, &dwells, ratio);
     let p = keys.len();
     let mut x = vec![0.0; p];
     let pred0 = eval(&x).map_err(|e| runtime(anyhow!(e)))?;
@@ -463,7 +459,7 @@ pub fn run(a: ModelArgs) -> CmdResult {
         .unwrap_or_else(|| DMatrix::from_element(p, p, f64::INFINITY));
     let initial: Vec<f64> = keys
         .iter()
-        .map(|k| value_of(&base, k, &sessions[0].support))
+        .map(|k| value_of(base, k, &sessions[0].support))
         .collect();
     let mut correlations = vec![vec![0.0; p]; p];
     for i in 0..p {
@@ -485,27 +481,122 @@ pub fn run(a: ModelArgs) -> CmdResult {
             }
         })
         .collect();
+    Ok(Fit {
+        x,
+        parameters,
+        before,
+        after,
+        correlations,
+        dwells: dwells.len(),
+        evaluations,
+        iterations,
+        chi2,
+    })
+}
+
+/// What a fit found.
+pub(super) struct Fit {
+    /// Relative changes of the keys.
+    pub x: Vec<f64>,
+    pub parameters: Vec<ParamOut>,
+    pub before: serde_json::Map<String, serde_json::Value>,
+    pub after: serde_json::Map<String, serde_json::Value>,
+    pub correlations: Vec<Vec<f64>>,
+    pub dwells: usize,
+    pub evaluations: usize,
+    pub iterations: usize,
+    pub chi2: f64,
+}
+
+/// The `--fit` keys, each known and once, in the order given.
+pub(super) fn checked_keys(fit: &[String]) -> Result<Vec<String>, Failure> {
+    let mut keys: Vec<String> = Vec::with_capacity(fit.len());
+    for k in fit {
+        if !KEYS.contains(&k.as_str()) {
+            return Err(bad_input(anyhow!(
+                "--fit {k}: expected keys among {}",
+                KEYS.join(", ")
+            )));
+        }
+        if !keys.contains(k) {
+            keys.push(k.clone());
+        }
+    }
+    Ok(keys)
+}
+
+/// The rig file's text and its parsed form.
+pub(super) fn load_rig(path: &std::path::Path) -> Result<(String, RigConfig), Failure> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading {}", path.display()))
+        .map_err(bad_input)?;
+    let cfg = RigConfig::from_toml_str(&text, &path.display().to_string()).map_err(bad_input)?;
+    Ok((text, cfg))
+}
+
+pub fn run(a: ModelArgs) -> CmdResult {
+    let wall = std::time::Instant::now();
+    let keys = checked_keys(&a.fit)?;
+    if a.per_session {
+        return super::model_campaign::run(&a, &keys);
+    }
+    let Some(out) = &a.out else {
+        return Err(bad_input(anyhow!(
+            "--out FITTED.toml: where the fitted rig file goes (or --per-session --table T.json)"
+        )));
+    };
+    let mut paths = Vec::new();
+    for p in &a.sessions {
+        if p.is_dir() {
+            paths.extend(crate::campaign_table::sessions_in(p)?);
+        } else {
+            paths.push(p.clone());
+        }
+    }
+    let mut inputs: Vec<(&str, &std::path::Path)> = vec![("--rig", a.rig.as_path())];
+    for s in &paths {
+        inputs.push(("the session", s.as_path()));
+    }
+    crate::outputs::guard("--out", out, &inputs, a.force)?;
+    let (rig_text, base) = load_rig(&a.rig)?;
+    let ratio = base.gust_generator.frequency_ratio;
+    let sessions: Vec<SessionData> = paths
+        .iter()
+        .enumerate()
+        .map(|(i, p)| read_session(p, i, ratio))
+        .collect::<Result<_, _>>()?;
+    let Fit {
+        x,
+        parameters,
+        before,
+        after,
+        correlations,
+        dwells,
+        evaluations,
+        iterations,
+        chi2,
+    } = fit(&base, &keys, &sessions, ratio)?;
     let fitted_cfg =
         rig_at(&base, &keys, &x, &sessions[0].support).map_err(|e| runtime(anyhow!(e)))?;
     let text = fitted_rig(&rig_text, &base, &fitted_cfg, &keys, &parameters, &sessions)?;
-    RigConfig::from_toml_str(&text, &a.out.display().to_string())
+    RigConfig::from_toml_str(&text, &out.display().to_string())
         .context("the fitted rig file does not validate (a gustrig bug)")
         .map_err(runtime)?;
-    std::fs::write(&a.out, &text)
-        .with_context(|| format!("writing {}", a.out.display()))
+    std::fs::write(out, &text)
+        .with_context(|| format!("writing {}", out.display()))
         .map_err(runtime)?;
     let out = ModelOut {
         parameters,
         residual_rms_before: before,
         residual_rms_after: after,
         correlations,
-        dwells: dwells.len(),
+        dwells,
         model_evaluations: evaluations,
         iterations,
         reduced_chi_square: chi2,
         wall_s: wall.elapsed().as_secs_f64(),
         sessions: sessions.iter().map(|s| s.name.clone()).collect(),
-        out: a.out.display().to_string(),
+        out: out.display().to_string(),
     };
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out).map_err(runtime)?);
