@@ -55,6 +55,9 @@ fn default_wait() -> f64 {
     60.0
 }
 
+/// Each kind lists its own `support` and `theta0_deg` rather than sharing a flattened
+/// header: serde cannot deny unknown fields through `#[serde(flatten)]`, and a misspelt key in
+/// a test plan must be an error, not a silently ignored line.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, tag = "kind", rename_all = "lowercase")]
 pub enum Point {

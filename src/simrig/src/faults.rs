@@ -1,14 +1,17 @@
 //! The fault schedule: `[[fault]]` entries in a TOML file.
 //!
-//! Parsed by hand from a `toml::Table` rather than with a derived
-//! `Deserialize`, so that every rejection is a [`FaultError`] naming the
-//! entry index and the field; serde's messages name neither reliably.
+//! Read as the rig file is: serde with `deny_unknown_fields`, the path of a
+//! rejected value tracked (`serde_path_to_error`) so that every rejection is a
+//! [`FaultError`] naming the entry index and the field, then one checking pass
+//! over the typed entries for the rules serde cannot state (ranges, which
+//! target each kind takes).
 
 use std::fmt;
 use std::path::Path;
 use std::str::FromStr;
 
 use gustrig_config::RigConfig;
+use serde::Deserialize;
 
 use crate::error::FaultError;
 
@@ -284,23 +287,14 @@ impl FaultSchedule {
     }
 
     pub fn from_toml_str(text: &str) -> Result<Self, FaultError> {
-        let table: toml::Table =
-            toml::from_str(text).map_err(|e| FaultError::Syntax(e.to_string()))?;
-        let mut entries = Vec::new();
-        for (key, value) in &table {
-            if key != "fault" {
-                return Err(FaultError::UnknownTopLevel { key: key.clone() });
-            }
-            let toml::Value::Array(items) = value else {
-                return Err(FaultError::NotAnArray);
-            };
-            for (index, item) in items.iter().enumerate() {
-                let toml::Value::Table(t) = item else {
-                    return Err(FaultError::NotAnArray);
-                };
-                entries.push(parse_entry(index, t)?);
-            }
-        }
+        let de = toml::Deserializer::parse(text).map_err(|e| FaultError::Syntax(e.to_string()))?;
+        let file: FaultFile = serde_path_to_error::deserialize(de).map_err(schema_error)?;
+        let entries = file
+            .fault
+            .iter()
+            .enumerate()
+            .map(|(index, e)| check_entry(index, e))
+            .collect::<Result<_, _>>()?;
         Ok(Self { entries })
     }
 
@@ -363,43 +357,64 @@ impl FaultSchedule {
     }
 }
 
-fn parse_entry(index: usize, t: &toml::Table) -> Result<FaultEntry, FaultError> {
-    for key in t.keys() {
-        if !FIELDS.contains(&key.as_str()) {
-            return Err(FaultError::UnknownField {
+/// The file as written. `at_s` and `kind` are optional here so that their absence is
+/// reported by [`check_entry`] with the entry's index, as every other rule is.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FaultFile {
+    #[serde(default)]
+    fault: Vec<RawEntry>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawEntry {
+    at_s: Option<f64>,
+    duration_s: Option<f64>,
+    kind: Option<String>,
+    node: Option<String>,
+    channel: Option<String>,
+    magnitude: Option<f64>,
+}
+
+/// serde's rejection, at the path it was inside, as the error naming entry and field.
+fn schema_error(e: serde_path_to_error::Error<toml::de::Error>) -> FaultError {
+    let path = e.path().to_string();
+    let message = e.inner().message().trim().to_owned();
+    let unknown = message
+        .strip_prefix("unknown field `")
+        .and_then(|r| r.split('`').next())
+        .map(str::to_owned);
+    // "fault[3]" or "fault[3].at_s".
+    let entry = path.strip_prefix("fault[").and_then(|r| {
+        let (i, rest) = r.split_once(']')?;
+        Some((i.parse::<usize>().ok()?, rest.strip_prefix('.')))
+    });
+    // The path of an unknown key ends in the key itself.
+    match (entry, unknown) {
+        (None, Some(key)) if path == "." || path == key => FaultError::UnknownTopLevel { key },
+        (None, _) if path == "fault" => FaultError::NotAnArray,
+        (Some((index, _)), Some(field)) => FaultError::UnknownField { index, field },
+        (Some((index, Some(name))), _) => match FIELDS.iter().find(|f| **f == name) {
+            Some(field) => FaultError::Entry {
                 index,
-                field: key.clone(),
-            });
-        }
+                field,
+                message: message.replace("f64", "a number"),
+            },
+            None => FaultError::Syntax(format!("{path}: {message}")),
+        },
+        _ => FaultError::Syntax(format!("{path}: {message}")),
     }
+}
+
+fn check_entry(index: usize, t: &RawEntry) -> Result<FaultEntry, FaultError> {
     let err = |field: &'static str, message: String| FaultError::Entry {
         index,
         field,
         message,
     };
-    let number = |field: &'static str| -> Result<Option<f64>, FaultError> {
-        match t.get(field) {
-            None => Ok(None),
-            Some(toml::Value::Float(x)) => Ok(Some(*x)),
-            Some(toml::Value::Integer(i)) => Ok(Some(*i as f64)),
-            Some(other) => Err(err(
-                field,
-                format!("expected a number, found {}", other.type_str()),
-            )),
-        }
-    };
-    let string = |field: &'static str| -> Result<Option<&str>, FaultError> {
-        match t.get(field) {
-            None => Ok(None),
-            Some(toml::Value::String(s)) => Ok(Some(s.as_str())),
-            Some(other) => Err(err(
-                field,
-                format!("expected a string, found {}", other.type_str()),
-            )),
-        }
-    };
-
-    let at_s = number("at_s")?
+    let at_s = t
+        .at_s
         .ok_or_else(|| err("at_s", "missing (seconds from the start of the run)".into()))?;
     if !(at_s.is_finite() && at_s >= 0.0) {
         return Err(err(
@@ -407,7 +422,7 @@ fn parse_entry(index: usize, t: &toml::Table) -> Result<FaultEntry, FaultError> 
             format!("{at_s}: expected a finite time >= 0 s"),
         ));
     }
-    let duration_s = number("duration_s")?;
+    let duration_s = t.duration_s;
     if let Some(d) = duration_s
         && !(d.is_finite() && d > 0.0)
     {
@@ -416,7 +431,7 @@ fn parse_entry(index: usize, t: &toml::Table) -> Result<FaultEntry, FaultError> 
             format!("{d}: expected a finite duration > 0 s"),
         ));
     }
-    let magnitude = number("magnitude")?;
+    let magnitude = t.magnitude;
     if let Some(m) = magnitude
         && !(m.is_finite() && m >= 0.0)
     {
@@ -425,7 +440,10 @@ fn parse_entry(index: usize, t: &toml::Table) -> Result<FaultEntry, FaultError> 
             format!("{m}: expected a finite number >= 0"),
         ));
     }
-    let kind_str = string("kind")?.ok_or_else(|| err("kind", "missing".into()))?;
+    let kind_str = t
+        .kind
+        .as_deref()
+        .ok_or_else(|| err("kind", "missing".into()))?;
     let kind = FaultKind::ALL
         .into_iter()
         .find(|k| k.as_str() == kind_str)
@@ -439,7 +457,7 @@ fn parse_entry(index: usize, t: &toml::Table) -> Result<FaultEntry, FaultError> 
                 ),
             )
         })?;
-    let node = match string("node")? {
+    let node = match t.node.as_deref() {
         None => None,
         Some(s) => Some(s.parse::<RigNode>().map_err(|()| {
             err(
@@ -448,7 +466,7 @@ fn parse_entry(index: usize, t: &toml::Table) -> Result<FaultEntry, FaultError> 
             )
         })?),
     };
-    let channel = string("channel")?;
+    let channel = t.channel.as_deref();
     if matches!(kind, FaultKind::FrameDrop | FaultKind::FrameDuplicate)
         && let Some(p) = magnitude
         && p > 1.0
