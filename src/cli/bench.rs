@@ -49,7 +49,7 @@ pub enum BenchCommand {
     /// wall time of its cases and of its outputs.
     Study {
         /// Rig description (TOML).
-        #[arg(long, value_name = "FILE", default_value = "rig-config/duke-hale.toml")]
+        #[arg(long, value_name = "FILE", default_value_os_t = crate::rig_args::default_rig())]
         rig: PathBuf,
         /// Worker threads (default: one per core).
         #[arg(long, value_name = "N")]

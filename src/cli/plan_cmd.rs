@@ -16,7 +16,7 @@ pub enum PlanCommand {
     /// and key; 3 when the flutter rule refuses a point).
     Check {
         plan: PathBuf,
-        #[arg(long, value_name = "FILE", default_value = "rig-config/duke-hale.toml")]
+        #[arg(long, value_name = "FILE", default_value_os_t = crate::rig_args::default_rig())]
         rig: PathBuf,
         #[arg(long)]
         json: bool,

@@ -9,6 +9,37 @@ use gustrig_model::{DampingModel, ModelParams};
 
 use crate::exit::{Failure, bad_input};
 
+/// The rig file, relative to the checkout, that commands use without `--rig`.
+pub const DEFAULT_RIG: &str = "rig-config/duke-hale.toml";
+
+/// The rig file a command uses without `--rig`: `$GUSTRIG_RIG`, else [`DEFAULT_RIG`] under the
+/// current directory (a checkout), else the one installed with the program
+/// (`../share/gustrig/` or beside it). When none exists, the current directory's path, so
+/// the load error names the file that was looked for.
+pub fn default_rig() -> PathBuf {
+    if let Some(p) = std::env::var_os("GUSTRIG_RIG").filter(|v| !v.is_empty()) {
+        return PathBuf::from(p);
+    }
+    let local = PathBuf::from(DEFAULT_RIG);
+    if local.is_file() {
+        return local;
+    }
+    if let Some(dir) = std::env::current_exe()
+        .ok()
+        .and_then(|e| e.parent().map(PathBuf::from))
+    {
+        for c in [
+            dir.join("../share/gustrig").join(DEFAULT_RIG),
+            dir.join(DEFAULT_RIG),
+        ] {
+            if c.is_file() {
+                return c;
+            }
+        }
+    }
+    local
+}
+
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum DampingArg {
     Paper,
@@ -17,8 +48,9 @@ pub enum DampingArg {
 
 #[derive(Debug, Args)]
 pub struct RigArgs {
-    /// Rig description (TOML), e.g. rig-config/duke-hale.toml.
-    #[arg(long, value_name = "FILE")]
+    /// Rig description (TOML). Without it: $GUSTRIG_RIG, else rig-config/duke-hale.toml in
+    /// the current directory, else the one installed with the program.
+    #[arg(long, value_name = "FILE", default_value_os_t = crate::rig_args::default_rig())]
     pub rig: PathBuf,
     /// Root support stiffness in N/m (overrides --support).
     #[arg(

@@ -15,7 +15,7 @@ use crate::rig_args::check_range;
 
 #[derive(Debug, Args)]
 pub struct SimRigArgs {
-    #[arg(long, value_name = "FILE", default_value = "rig-config/duke-hale.toml")]
+    #[arg(long, value_name = "FILE", default_value_os_t = crate::rig_args::default_rig())]
     pub rig: PathBuf,
     #[arg(long, value_name = "FILE")]
     pub faults: Option<PathBuf>,

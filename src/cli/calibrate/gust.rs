@@ -31,7 +31,7 @@ pub struct GustArgs {
     #[arg(required = true)]
     pub sessions: Vec<PathBuf>,
     /// The rig file to calibrate (its other sections are kept as written).
-    #[arg(long)]
+    #[arg(long, value_name = "FILE", default_value_os_t = crate::rig_args::default_rig())]
     pub rig: PathBuf,
     /// The calibrated rig file to write.
     #[arg(long)]

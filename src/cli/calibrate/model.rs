@@ -32,7 +32,7 @@ pub struct ModelArgs {
     #[arg(required = true)]
     pub sessions: Vec<PathBuf>,
     /// The rig file whose parameters are updated.
-    #[arg(long)]
+    #[arg(long, value_name = "FILE", default_value_os_t = crate::rig_args::default_rig())]
     pub rig: PathBuf,
     /// Rig-file keys to fit, comma-separated: wing.gj_n_m2, wing.ei_flap_n_m2,
     /// wing.damping_ratio_flap, wing.damping_ratio_lag, wing.damping_ratio_torsion,

@@ -23,7 +23,7 @@ pub struct RunArgs {
     /// Test plan (TOML), e.g. rig-config/plans/quickstart.toml.
     #[arg(long, value_name = "FILE")]
     pub plan: PathBuf,
-    #[arg(long, value_name = "FILE", default_value = "rig-config/duke-hale.toml")]
+    #[arg(long, value_name = "FILE", default_value_os_t = crate::rig_args::default_rig())]
     pub rig: PathBuf,
     /// sim (in-process virtual rig), sim-ipc (virtual rig process), socketcan:IFACE.
     #[arg(long, default_value = "sim")]

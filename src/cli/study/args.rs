@@ -124,7 +124,7 @@ pub enum StudyCommand {
 #[derive(Debug, Args)]
 pub struct RunArgs {
     /// Rig description (TOML), e.g. rig-config/duke-hale.toml.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", default_value_os_t = crate::rig_args::default_rig())]
     pub rig: PathBuf,
     /// Structural damping model (default: the rig file's).
     #[arg(long, value_enum)]
