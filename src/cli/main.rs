@@ -25,7 +25,6 @@ mod shell_cmd;
 mod signals;
 mod sim_rig;
 mod simulate;
-mod start_time;
 mod study;
 
 use clap::{Parser, Subcommand};

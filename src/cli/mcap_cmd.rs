@@ -91,7 +91,7 @@ pub fn run(c: McapCommand) -> CmdResult {
                 println!(
                     "session start: {} (log times are ns since the Unix epoch; start_s and \
                      end_s below are seconds into the session)",
-                    crate::start_time::format_rfc3339(origin_of(&s))
+                    gustrig_telemetry::utc::format_rfc3339(origin_of(&s))
                 );
             }
             println!(

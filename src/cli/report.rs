@@ -1,5 +1,6 @@
 //! `gustrig report SESSION.mcap --out DIR`: the arguments, the progress line and the files of
-//! `gustrig-report`'s figures and index page.
+//! `gustrig-report`'s figures and index page; `gustrig report SESSIONS-DIR --out DIR`: each
+//! session's report in `DIR/<session>/` and the campaign's summary page above them.
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -11,7 +12,8 @@ use crate::exit::{CmdResult, bad_input, runtime};
 
 #[derive(Debug, Args)]
 pub struct ReportArgs {
-    /// A finished session file (recover a damaged one first with `gustrig recover`).
+    /// A finished session file (recover a damaged one first with `gustrig recover`), or a
+    /// directory of them: a campaign (every `*.mcap` in it, in name order).
     pub session: PathBuf,
     /// Output directory (created if missing).
     #[arg(long)]
@@ -22,40 +24,100 @@ pub struct ReportArgs {
 const PROGRESS_MIN_BYTES: u64 = 16 << 20;
 
 pub fn run(a: ReportArgs) -> CmdResult {
+    if a.session.is_dir() {
+        return campaign(&a.session, &a.out);
+    }
     if !a.session.is_file() {
         return Err(bad_input(anyhow::anyhow!(
-            "{}: no such file",
+            "{}: no such file or directory",
             a.session.display()
         )));
     }
-    let mut progress = Progress::new(&a.session);
-    let session = gustrig_report::load(&a.session, &mut |done, total| progress.update(done, total))
+    let session = one(&a.session, &a.out)?;
+    println!(
+        "report: {} points in {}",
+        session.points.len(),
+        a.out.join("index.html").display()
+    );
+    Ok(())
+}
+
+/// One session's report into `out`; the loaded session, for a campaign's summary.
+fn one(path: &Path, out: &Path) -> Result<gustrig_report::Session, crate::exit::Failure> {
+    let mut progress = Progress::new(path);
+    let session = gustrig_report::load(path, &mut |done, total| progress.update(done, total))
         .map_err(bad_input)?;
     progress.finish();
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("creating {}", a.out.display()))
-        .map_err(runtime)?;
+    create(out)?;
     let figs = gustrig_report::build(&session);
     let mut written = Vec::new();
     for (i, f) in figs.iter().enumerate() {
         if progress.shown {
             eprintln!("rendering {} ({}/{})", f.figure.stem, i + 1, figs.len());
         }
-        f.figure.render(&a.out).map_err(runtime)?;
-        write(&a.out.join(format!("{}.csv", f.figure.stem)), &f.csv)?;
+        f.figure.render(out).map_err(runtime)?;
+        write(&out.join(format!("{}.csv", f.figure.stem)), &f.csv)?;
         written.push(f);
     }
     write(
-        &a.out.join("index.html"),
-        &gustrig_report::index(&a.session, &session, &written),
+        &out.join("index.html"),
+        &gustrig_report::index(path, &session, &written),
+    )?;
+    Ok(session)
+}
+
+fn create(dir: &Path) -> CmdResult {
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("creating {}", dir.display()))
+        .map_err(runtime)
+}
+
+/// Every session's report under `out/<session>/` and the summary page in `out`. A session
+/// that cannot be reported is named on the page and fails the command after the rest.
+fn campaign(dir: &Path, out: &Path) -> CmdResult {
+    use gustrig_report::campaign;
+    let paths = crate::campaign_table::sessions_in(dir)?;
+    create(out)?;
+    let mut summaries = Vec::new();
+    let mut failed: Vec<(String, String)> = Vec::new();
+    for p in &paths {
+        let name = crate::campaign_table::file_name(p);
+        let stem = p
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| name.clone());
+        match one(p, &out.join(&stem)) {
+            Ok(s) => summaries.push(campaign::summarize(p, &stem, &s)),
+            Err(e) => failed.push((name, e.to_string())),
+        }
+    }
+    let figs: Vec<gustrig_report::Built> = campaign::frequency_responses(&summaries)
+        .into_iter()
+        .collect();
+    for f in &figs {
+        f.figure.render(out).map_err(runtime)?;
+        write(&out.join(format!("{}.csv", f.figure.stem)), &f.csv)?;
+    }
+    write(&out.join("campaign.csv"), &campaign::rows_csv(&summaries))?;
+    let refs: Vec<&gustrig_report::Built> = figs.iter().collect();
+    write(
+        &out.join("index.html"),
+        &campaign::index(dir, &summaries, &failed, &refs),
     )?;
     println!(
-        "report: {} figures for {} points in {}",
-        written.len(),
-        session.points.len(),
-        a.out.join("index.html").display()
+        "report: campaign of {} sessions ({} points) in {}",
+        summaries.len(),
+        summaries.iter().map(|s| s.points.len()).sum::<usize>(),
+        out.join("index.html").display()
     );
-    Ok(())
+    match failed.first() {
+        None => Ok(()),
+        Some((name, why)) => Err(runtime(anyhow::anyhow!(
+            "{} of {} sessions have no report (first: {name}: {why}); the summary names them",
+            failed.len(),
+            paths.len()
+        ))),
+    }
 }
 
 fn write(path: &Path, text: &str) -> CmdResult {

@@ -42,5 +42,5 @@ pub(crate) fn today() -> String {
     let now_ns = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos() as u64);
-    crate::start_time::format_rfc3339(now_ns)[..10].to_string()
+    gustrig_telemetry::utc::format_rfc3339(now_ns)[..10].to_string()
 }

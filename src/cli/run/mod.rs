@@ -66,7 +66,7 @@ pub struct RunArgs {
     /// Virtual clock: the session's start on the Unix epoch, RFC 3339 (2026-12-21T14:00:00Z)
     /// or Unix seconds; log times are it plus tick time. Default: now. The real clock logs
     /// the wall clock's time always.
-    #[arg(long, value_name = "TIME", value_parser = crate::start_time::parse)]
+    #[arg(long, value_name = "TIME", value_parser = gustrig_telemetry::utc::parse)]
     pub start_time: Option<u64>,
     /// Real clock: after a trip latches, wait this long for a re-arm (Enter, or `gustrig
     /// monitor --send rearm`) before the run ends; 0 ends the run at the latch.

@@ -183,11 +183,14 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
         // About ten labels per axis: decimals from the step between them.
         let step = (y1 - y0) / 10.0;
         let x_step = (x1 - x0) / 10.0;
-        // Log axes are labelled at decades: each label its own step.
+        // Log axes: a label's places from the value step to the next label (d (10^step - 1)),
+        // so an axis under a decade reads 1.3, 1.6, 2.0 rather than 1, 2, 2.
         let (y_scale, x_scale) = (y0.abs().max(y1.abs()), x0.abs().max(x1.abs()));
+        // The axis's largest value sets the form (plain or one exponent) for all its labels.
+        let log_top = 10f64.powf(y0.max(y1));
         let log_fmt = |v: &f64| {
             let d = 10f64.powf(*v);
-            tick_label(d, d, d)
+            tick_label(d, d * (10f64.powf(step) - 1.0), log_top)
         };
         let lin_fmt = |v: &f64| tick_label(*v, step, y_scale);
         let cats = &panel.x_categories;

@@ -5,6 +5,7 @@
 //! CSV per figure and an `index.html` tying them together. The binary's `report` command is
 //! this crate's arguments and file writing; `study` draws its figures with [`figure`].
 
+pub mod campaign;
 mod data;
 mod error;
 pub mod figure;
@@ -13,7 +14,7 @@ mod flutter;
 mod gust_cal;
 mod html;
 
-pub use data::{Session, load};
+pub use data::{Kind, Session, load};
 pub use error::ReportError;
 pub use figures::{Built, build};
 pub use html::index;

@@ -16,6 +16,7 @@ pub mod recover;
 mod scan;
 pub mod schema;
 pub mod signals;
+pub mod utc;
 pub mod wire;
 pub mod writer;
 

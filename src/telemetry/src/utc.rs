@@ -1,6 +1,7 @@
-//! `--start-time`: when a virtual-clock session starts on the Unix epoch, so that its log
-//! times line up with a tunnel log or a candump capture. RFC 3339 in UTC or with an offset
-//! (`2026-12-21T14:00:00Z`, `2026-12-21T15:00:00.25+01:00`) or integer Unix seconds.
+//! Times on the Unix epoch as a tunnel log writes them: `--start-time` (when a virtual-clock
+//! session starts, so that its log times line up with a tunnel log or a candump capture), RFC
+//! 3339 in UTC or with an offset (`2026-12-21T14:00:00Z`, `2026-12-21T15:00:00.25+01:00`) or
+//! integer Unix seconds, and the UTC text of a log time.
 
 /// Nanoseconds since the Unix epoch, or what was expected.
 pub fn parse(s: &str) -> Result<u64, String> {
