@@ -134,15 +134,54 @@ fn kill_9_mid_plan_leaves_a_recoverable_session() {
     let _ = rig.wait();
 }
 
+/// The shipped rig with timing limits no scheduling stall of a loaded CI machine reaches
+/// (10 s heartbeat and acknowledge timeouts, 256 stale or overrun periods): a test about
+/// something else than the loop's timing then cannot end on a timing trip.
+fn relaxed_timing_rig(dir: &std::path::Path) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/rig-config/duke-hale.toml"
+    ))
+    .expect("rig");
+    let mut relaxed = text.clone();
+    for (from, to) in [
+        ("stale_sample_periods = 4", "stale_sample_periods = 256"),
+        ("heartbeat_timeout_ms = 250", "heartbeat_timeout_ms = 10000"),
+        ("drive_ack_timeout_ms = 50", "drive_ack_timeout_ms = 10000"),
+        (
+            "max_consecutive_overruns = 3",
+            "max_consecutive_overruns = 256",
+        ),
+    ] {
+        assert!(relaxed.contains(from), "the rig file has `{from}`");
+        relaxed = relaxed.replace(from, to);
+    }
+    let path = dir.join("relaxed-timing.toml");
+    std::fs::write(&path, relaxed).expect("rig");
+    path
+}
+
 /// `gustrig monitor` in a third process: it attaches (more than once), reads the live status,
 /// pauses the run over the request channel, and aborts it; the run ends as an operator abort.
+/// Deterministic on a loaded machine: the rig's timing limits are relaxed (the loop's timing
+/// trips have their own tests), so every branch is asserted on every run.
 #[test]
 fn monitor_attaches_pauses_and_aborts_a_real_clock_run() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch("monitor");
     let id = std::process::id();
     let (bus, live) = (format!("mon-{id}"), format!("live-{id}"));
-    let mut rig = spawn(&["sim-rig", "--bus", &bus, "--duration-s", "90"]);
+    let rig_file = relaxed_timing_rig(&dir);
+    let rig_s = rig_file.to_str().expect("utf8").to_string();
+    let mut rig = spawn(&[
+        "sim-rig",
+        "--rig",
+        &rig_s,
+        "--bus",
+        &bus,
+        "--duration-s",
+        "90",
+    ]);
     wait_for_rig(&bus);
     let plan = dir.join("plan.toml");
     std::fs::write(&plan, PLAN.replace("DUR", "60.0")).expect("plan");
@@ -152,6 +191,8 @@ fn monitor_attaches_pauses_and_aborts_a_real_clock_run() {
         "run",
         "--plan",
         plan.to_str().expect("utf8"),
+        "--rig",
+        &rig_s,
         "--backend",
         "sim-ipc",
         "--bus",
@@ -176,8 +217,6 @@ fn monitor_attaches_pauses_and_aborts_a_real_clock_run() {
         let o = gustrig(&["monitor", "--name", &live, "--once", "--json"]);
         if o.status.success() {
             status = serde_json::from_slice(&o.stdout).expect("status json");
-            // Attach as soon as the plan runs: on a VM with 50 ms scheduling stalls a timing
-            // trip may end the run within seconds.
             if status["state"] == "Running" {
                 break;
             }
@@ -193,17 +232,13 @@ fn monitor_attaches_pauses_and_aborts_a_real_clock_run() {
         run.wait_with_output().expect("run output")
     };
     if status["state"] != "Running" {
-        // A timing trip under load ended it first: accepted, as in the other real-clock tests.
-        eprintln!("monitor test: the run ended on a timing trip before it was running");
         let o = run_out(run);
-        let err = String::from_utf8_lossy(&o.stderr);
         let _ = rig.kill();
         let _ = rig.wait();
-        assert!(
-            TIMING_TRIPS.iter().any(|t| err.contains(t)),
-            "{status}: {err}"
+        panic!(
+            "the run never reached Running ({status}): {}",
+            String::from_utf8_lossy(&o.stderr)
         );
-        return;
     }
     assert_eq!(status["points"], 1);
     assert_eq!(status["channels"].as_array().map(Vec::len), Some(6));
@@ -221,23 +256,18 @@ fn monitor_attaches_pauses_and_aborts_a_real_clock_run() {
     let abort = gustrig(&["monitor", "--name", &live, "--send", "abort"]);
     let o = run_out(run);
     let err = String::from_utf8_lossy(&o.stderr);
-    let timing_trip = TIMING_TRIPS.iter().any(|t| err.contains(t));
-    if !timing_trip {
-        let said = String::from_utf8_lossy(&pause.stdout);
-        assert!(
-            pause.status.success() && said.contains("accepted"),
-            "{said}"
-        );
-        assert!(
-            abort.status.success(),
-            "{}",
-            String::from_utf8_lossy(&abort.stderr)
-        );
-    } else {
-        eprintln!("monitor test: a timing trip raced the monitor's commands");
-    }
+    let said = String::from_utf8_lossy(&pause.stdout);
+    assert!(
+        pause.status.success() && said.contains("accepted"),
+        "{said}"
+    );
+    assert!(
+        abort.status.success(),
+        "{}",
+        String::from_utf8_lossy(&abort.stderr)
+    );
     assert_eq!(o.status.code(), Some(3), "{err}");
-    assert!(err.contains("operator abort") || timing_trip, "{err}");
+    assert!(err.contains("operator abort"), "{err}");
     // The capture has candump's 6 fractional digits on every line (can-utils reads 6), and
     // the received frames carry their own arrival times, not their tick's.
     let capture = std::fs::read_to_string(&dump).expect("capture");

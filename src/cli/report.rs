@@ -33,17 +33,18 @@ pub fn run(a: ReportArgs) -> CmdResult {
             a.session.display()
         )));
     }
-    let session = one(&a.session, &a.out)?;
+    let (session, figures) = one(&a.session, &a.out)?;
     println!(
-        "report: {} points in {}",
+        "report: {figures} figures for {} points in {}",
         session.points.len(),
         a.out.join("index.html").display()
     );
     Ok(())
 }
 
-/// One session's report into `out`; the loaded session, for a campaign's summary.
-fn one(path: &Path, out: &Path) -> Result<gustrig_report::Session, crate::exit::Failure> {
+/// One session's report into `out`; the loaded session (for a campaign's summary) and the
+/// number of figures written.
+fn one(path: &Path, out: &Path) -> Result<(gustrig_report::Session, usize), crate::exit::Failure> {
     let mut progress = Progress::new(path);
     let session = gustrig_report::load(path, &mut |done, total| progress.update(done, total))
         .map_err(bad_input)?;
@@ -63,7 +64,7 @@ fn one(path: &Path, out: &Path) -> Result<gustrig_report::Session, crate::exit::
         &out.join("index.html"),
         &gustrig_report::index(path, &session, &written),
     )?;
-    Ok(session)
+    Ok((session, written.len()))
 }
 
 fn create(dir: &Path) -> CmdResult {
@@ -87,7 +88,7 @@ fn campaign(dir: &Path, out: &Path) -> CmdResult {
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| name.clone());
         match one(p, &out.join(&stem)) {
-            Ok(s) => summaries.push(campaign::summarize(p, &stem, &s)),
+            Ok((s, _)) => summaries.push(campaign::summarize(p, &stem, &s)),
             Err(e) => failed.push((name, e.to_string())),
         }
     }
