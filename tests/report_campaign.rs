@@ -113,3 +113,74 @@ fn a_campaign_report_summarises_every_session_and_overlays_the_supports() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The frequency response carries the model's continuous curve under the dwells (the 8 Hz
+/// lag resonance between the quickstart's 4 and 12.5 Hz points shows), and at each tested
+/// frequency the curve agrees with the dwell's own prediction.
+#[test]
+fn the_frequency_response_has_the_model_curve_under_its_points() {
+    let dir = scratch("report-curve");
+    let session = dir.join("q.mcap");
+    let o = gustrig(&[
+        "run",
+        "--plan",
+        "rig-config/plans/quickstart.toml",
+        "--out",
+        s(&session),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir.join("report");
+    let o = gustrig(&["report", s(&session), "--out", s(&out)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let curve = std::fs::read_to_string(out.join("frequency_response_model.csv")).expect("curve");
+    let header: Vec<&str> = curve.lines().next().expect("header").split(',').collect();
+    let rows: Vec<Vec<f64>> = curve
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().expect("number")).collect())
+        .collect();
+    assert_eq!(rows.len(), 80);
+    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
+    let at = |f: f64, c: usize| {
+        rows.iter()
+            .min_by(|a, b| (a[0] - f).abs().total_cmp(&(b[0] - f).abs()))
+            .map(|r| r[c])
+            .expect("rows")
+    };
+    // The lag resonance between the test points: well above both neighbours.
+    let lag = col("tip_lag_accel_mps2_rms");
+    let peak = rows
+        .iter()
+        .filter(|r| (6.0..10.0).contains(&r[0]))
+        .map(|r| r[lag])
+        .fold(0.0, f64::max);
+    assert!(
+        peak > 5.0 * at(4.0, lag) && peak > 5.0 * at(12.5, lag),
+        "{peak}"
+    );
+    // At the tested frequencies the curve is the dwells' theory (the grid point nearest).
+    let fr = std::fs::read_to_string(out.join("frequency_response.csv")).expect("points");
+    for line in fr.lines().skip(1) {
+        let v: Vec<&str> = line.rsplitn(9, ',').collect();
+        // rsplitn: ratio, predicted, measured, channel, samples, airspeed, f, kind, rest.
+        let (predicted, channel, f): (f64, &str, f64) = (
+            v[1].parse().expect("predicted"),
+            v[3],
+            v[6].parse().expect("frequency"),
+        );
+        let name = format!("{channel}_rms");
+        if !header.contains(&name.as_str()) || channel == "tip_lag_accel_mps2" {
+            // The body accelerometer is not a study channel; the lag response near 4 Hz is
+            // the slope of a resonance where a 0.27 Hz grid step moves it by a factor.
+            continue;
+        }
+        let c = at(f, col(&name));
+        assert!(
+            (c / predicted - 1.0).abs() < 0.05,
+            "{channel} at {f} Hz: curve {c} against the dwell's prediction {predicted}"
+        );
+    }
+    let svg = std::fs::read_to_string(out.join("frequency_response.svg")).expect("svg");
+    assert_eq!(svg.matches("model curve").count(), 4, "every study channel");
+    let _ = std::fs::remove_dir_all(&dir);
+}

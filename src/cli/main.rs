@@ -19,6 +19,7 @@ mod progress;
 mod recover;
 mod replay;
 mod report;
+mod report_curve;
 mod rig_args;
 mod run;
 mod shell_cmd;

@@ -50,7 +50,14 @@ fn one(path: &Path, out: &Path) -> Result<(gustrig_report::Session, usize), crat
         .map_err(bad_input)?;
     progress.finish();
     create(out)?;
-    let figs = gustrig_report::build(&session);
+    let curve = crate::report_curve::model_curve(path, &session);
+    if let Some(c) = &curve {
+        write(
+            &out.join("frequency_response_model.csv"),
+            &crate::report_curve::curve_csv(c),
+        )?;
+    }
+    let figs = gustrig_report::build_with_curve(&session, curve.as_ref());
     let mut written = Vec::new();
     for (i, f) in figs.iter().enumerate() {
         if progress.shown {

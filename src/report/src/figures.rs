@@ -35,13 +35,28 @@ fn unit(name: &str) -> &'static str {
     }
 }
 
+/// The model's continuous frequency response at a session's harmonic condition, drawn under
+/// the measured points: resonances between test frequencies show. Per channel name (SI), the
+/// RMS at each frequency.
+#[derive(Debug, Clone)]
+pub struct ModelCurve {
+    pub label: String,
+    pub frequency_hz: Vec<f64>,
+    pub channels: Vec<(String, Vec<f64>)>,
+}
+
 pub fn build(s: &Session) -> Vec<Built> {
+    build_with_curve(s, None)
+}
+
+/// The figures, the frequency response with `curve` under its points when given.
+pub fn build_with_curve(s: &Session, curve: Option<&ModelCurve>) -> Vec<Built> {
     let mut out = Vec::new();
     if !s.points.is_empty() {
         out.push(point_rms(s));
     }
     if s.points.iter().any(|p| p.kind == Kind::Harmonic) {
-        out.push(frequency_response(s));
+        out.push(frequency_response(s, curve));
     }
     for p in &s.points {
         match p.kind {
@@ -165,7 +180,7 @@ fn point_rms(s: &Session) -> Built {
     }
 }
 
-fn frequency_response(s: &Session) -> Built {
+fn frequency_response(s: &Session, curve: Option<&ModelCurve>) -> Built {
     let mut pts: Vec<&Point> = s
         .points
         .iter()
@@ -181,28 +196,48 @@ fn frequency_response(s: &Session) -> Built {
         .map(|i| {
             let name = channel_name(s, i);
             let (m, p): (Vec<f64>, Vec<f64>) = pts.iter().map(|q| rms_of(q, i)).unzip();
+            let mut series = Vec::with_capacity(3);
+            if let Some((c, y)) = curve.and_then(|c| {
+                c.channels
+                    .iter()
+                    .find(|(n, _)| *n == name)
+                    .map(|(_, y)| (c, y))
+            }) {
+                series.push(Series {
+                    name: "model curve".into(),
+                    x: c.frequency_hz.clone(),
+                    y: y.clone(),
+                    style: Style::Line,
+                    colour: 3,
+                });
+            }
+            // Under a model curve the dwells' predictions are points: a line through them would
+            // read as a response between test frequencies that the curve shows truly.
+            series.push(Series {
+                name: "theory".into(),
+                x: f.clone(),
+                y: p,
+                style: if curve.is_some() {
+                    Style::Markers
+                } else {
+                    Style::LineMarkers
+                },
+                colour: 1,
+            });
+            series.push(Series {
+                name: "test".into(),
+                x: f.clone(),
+                y: m,
+                style: Style::Markers,
+                colour: 0,
+            });
             Panel {
                 title: format!("{name} frequency response"),
                 x_label: "gust frequency [Hz]".into(),
                 y_label: format!("RMS [{}]", unit(&name)),
                 log_y: false,
                 x_categories: Vec::new(),
-                series: vec![
-                    Series {
-                        name: "theory".into(),
-                        x: f.clone(),
-                        y: p,
-                        style: Style::LineMarkers,
-                        colour: 1,
-                    },
-                    Series {
-                        name: "test".into(),
-                        x: f.clone(),
-                        y: m,
-                        style: Style::Markers,
-                        colour: 0,
-                    },
-                ],
+                series,
             }
         })
         .collect();
@@ -213,7 +248,16 @@ fn frequency_response(s: &Session) -> Built {
             panels,
         },
         csv: results_csv(&pts),
-        caption: "RMS vs gust frequency of the harmonic dwells, theory and test overlaid (paper Figs. 8, 10, 13)".into(),
+        caption: match curve {
+            Some(c) => format!(
+                "RMS vs gust frequency of the harmonic dwells, theory and test overlaid (paper \
+                 Figs. 8, 10, 13), over the {} (grey; frequency_response_model.csv)",
+                c.label
+            ),
+            None => "RMS vs gust frequency of the harmonic dwells, theory and test overlaid \
+                     (paper Figs. 8, 10, 13)"
+                .into(),
+        },
     }
 }
 

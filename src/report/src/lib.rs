@@ -16,5 +16,5 @@ mod html;
 
 pub use data::{Kind, Session, load};
 pub use error::ReportError;
-pub use figures::{Built, build};
+pub use figures::{Built, ModelCurve, build, build_with_curve};
 pub use html::index;
