@@ -101,42 +101,33 @@ fn each_crate_depends_only_on_what_its_layer_allows() {
             "gustrig-rig depends on {d}"
         );
     }
-    // The report engine reads finished files and draws: no bus, no runtime, no command line,
-    // no MCAP of its own (it reads through the session layer).
-    for d in of("gustrig-report") {
-        assert!(
-            ![
-                "tokio",
-                "iceoryx2",
-                "socketcan",
-                "libc",
-                "anyhow",
-                "clap",
-                "mcap"
-            ]
-            .contains(&d.as_str())
-                && d != "gustrig-rig",
-            "gustrig-report depends on {d}"
-        );
-    }
-    // The study engine is the model, the figures and rayon: it never touches a session, a
-    // bus or a command line, so a campaign runs anywhere the model does.
-    for d in of("gustrig-study") {
-        assert!(
-            ![
-                "tokio",
-                "iceoryx2",
-                "socketcan",
-                "libc",
-                "anyhow",
-                "clap",
-                "mcap"
-            ]
-            .contains(&d.as_str())
-                && (!d.starts_with("gustrig-")
-                    || ["gustrig-model", "gustrig-report"].contains(&d.as_str())),
-            "gustrig-study depends on {d}"
-        );
+    // The engines the binary wires: no bus, runtime, command line or MCAP of their own.
+    // The report reads finished files through the session layer and draws; the study is the
+    // model, the figures and rayon, so a campaign runs anywhere the model does.
+    const ENGINE_NEVER: [&str; 7] = [
+        "tokio",
+        "iceoryx2",
+        "socketcan",
+        "libc",
+        "anyhow",
+        "clap",
+        "mcap",
+    ];
+    let layers: [(&str, Option<&[&str]>); 2] = [
+        ("gustrig-report", None),
+        ("gustrig-study", Some(&["gustrig-model", "gustrig-report"])),
+    ];
+    for (engine, gustrig_allowed) in layers {
+        for d in of(engine) {
+            let layer_ok = match gustrig_allowed {
+                None => d != "gustrig-rig",
+                Some(allowed) => !d.starts_with("gustrig-") || allowed.contains(&d.as_str()),
+            };
+            assert!(
+                !ENGINE_NEVER.contains(&d.as_str()) && layer_ok,
+                "{engine} depends on {d}"
+            );
+        }
     }
     for d in of("gustrig-config") {
         assert!(

@@ -117,6 +117,21 @@ impl<R: Row> Table<R> {
         }
     }
 
+    /// Session `i` failed: it goes into the table's `failed` with its reason.
+    pub fn fail(&mut self, i: usize, error: String) {
+        self.failed.push(FailedSession {
+            session_index: i,
+            session: self.sessions[i].clone(),
+            error,
+        });
+    }
+
+    /// " (shard I/N)" for a shard's table, nothing for a complete one.
+    pub fn shard_text(&self) -> String {
+        self.shard
+            .map_or(String::new(), |s| format!(" (shard {s})"))
+    }
+
     /// The session indices this table's shard owns.
     pub fn owned(&self) -> Vec<usize> {
         (0..self.sessions.len())

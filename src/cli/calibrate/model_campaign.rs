@@ -7,7 +7,7 @@ use anyhow::anyhow;
 use serde::{Deserialize, Serialize};
 
 use super::model::{Fit, ModelArgs, fit, load_rig, read_session};
-use crate::campaign_table::{self, FailedSession, MergeArgs, Table, finite};
+use crate::campaign_table::{self, MergeArgs, Table, finite};
 use crate::exit::{CmdResult, bad_input};
 
 const FORMAT: &str = "gustrig-calibrate-model-table";
@@ -121,15 +121,11 @@ pub fn run(a: &ModelArgs, keys: &[String]) -> CmdResult {
                 );
                 table.rows.push(Row::of(i, session, f));
             }
-            Err(e) => table.failed.push(FailedSession {
-                session_index: i,
-                session,
-                error: e.to_string(),
-            }),
+            Err(e) => table.fail(i, e.to_string()),
         }
     }
     table.write(table_path)?;
-    let shard = a.shard.map_or(String::new(), |s| format!(" (shard {s})"));
+    let shard = table.shard_text();
     println!(
         "calibrate model {}: {} of {} sessions fitted one by one{shard} -> {}",
         dir.display(),

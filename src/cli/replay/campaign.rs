@@ -10,7 +10,7 @@ use clap::Subcommand;
 use serde::{Deserialize, Serialize};
 
 use super::{ReplayArgs, replay};
-use crate::campaign_table::{self, FailedSession, MergeArgs, Table, finite};
+use crate::campaign_table::{self, MergeArgs, Table, finite};
 use crate::exit::{CmdResult, bad_input};
 
 const FORMAT: &str = "gustrig-replay-table";
@@ -111,15 +111,11 @@ pub fn run(a: &ReplayArgs, dir: &Path) -> CmdResult {
                     r.points.len()
                 );
             }
-            Err(e) => table.failed.push(FailedSession {
-                session_index: i,
-                session,
-                error: e.to_string(),
-            }),
+            Err(e) => table.fail(i, e.to_string()),
         }
     }
     table.write(table_path)?;
-    let shard = a.shard.map_or(String::new(), |s| format!(" (shard {s})"));
+    let shard = table.shard_text();
     println!(
         "replay campaign {}: {} of {} sessions{shard}, {} rows -> {}",
         dir.display(),

@@ -10,7 +10,7 @@ use gustrig_control::TestPlan;
 
 use crate::data::{Kind, N, Session};
 use crate::figure::{Figure, Panel, Series, Style};
-use crate::figures::Built;
+use crate::figures::{Built, unit};
 use crate::html::{esc, fmt};
 
 /// One session of the campaign, as its summary row needs it.
@@ -110,16 +110,13 @@ pub fn summarize(path: &Path, report_dir: &str, s: &Session) -> SessionSummary {
     }
 }
 
-fn unit(name: &str) -> &'static str {
-    if name.ends_with("_mps2") {
-        "m/s²"
-    } else if name.ends_with("_rad") {
-        "rad"
-    } else if name.ends_with("_m") {
-        "m"
-    } else {
-        ""
-    }
+/// The channel names of the first point that has them all.
+fn channel_names(sessions: &[SessionSummary]) -> Option<Vec<String>> {
+    sessions
+        .iter()
+        .flat_map(|s| &s.points)
+        .find(|p| p.channels.len() == N)
+        .map(|p| p.channels.iter().map(|c| c.0.clone()).collect())
 }
 
 /// Measured (markers) and predicted (line) RMS against gust frequency per channel, one pair
@@ -135,12 +132,8 @@ pub fn frequency_responses(sessions: &[SessionSummary]) -> Option<Built> {
     if by_support.is_empty() {
         return None;
     }
-    let names: Vec<String> = sessions
-        .iter()
-        .flat_map(|s| &s.points)
-        .find(|p| p.channels.len() == N)
-        .map(|p| p.channels.iter().map(|c| c.0.clone()).collect())
-        .unwrap_or_else(|| (0..N).map(|i| format!("channel {i}")).collect());
+    let names =
+        channel_names(sessions).unwrap_or_else(|| (0..N).map(|i| format!("channel {i}")).collect());
     let mut csv = String::from("support,session_point,gust_frequency_hz,airspeed_mps");
     for n in &names {
         csv.push_str(&format!(",{n}_measured_rms,{n}_predicted_rms"));
@@ -222,12 +215,7 @@ pub fn rows_csv(sessions: &[SessionSummary]) -> String {
     let mut out = String::from(
         "session,start_utc,plan,point,kind,support,theta0_deg,airspeed_mps,gust_frequency_hz",
     );
-    let names: Vec<String> = sessions
-        .iter()
-        .flat_map(|s| &s.points)
-        .find(|p| p.channels.len() == N)
-        .map(|p| p.channels.iter().map(|c| c.0.clone()).collect())
-        .unwrap_or_default();
+    let names = channel_names(sessions).unwrap_or_default();
     for n in &names {
         out.push_str(&format!(",{n}_measured_rms,{n}_predicted_rms"));
     }
@@ -297,12 +285,7 @@ pub fn index(
         ));
     }
     h.push_str("</table>\n<h2>Points</h2>\n<table>\n<tr><th>session</th><th>point</th><th>support</th><th>θ0 [deg]</th><th>U [m/s]</th><th>f [Hz]</th>");
-    let names: Vec<String> = sessions
-        .iter()
-        .flat_map(|s| &s.points)
-        .find(|p| p.channels.len() == N)
-        .map(|p| p.channels.iter().map(|c| c.0.clone()).collect())
-        .unwrap_or_default();
+    let names = channel_names(sessions).unwrap_or_default();
     for n in &names {
         h.push_str(&format!(
             "<th>{} RMS test / theory [{}]</th>",

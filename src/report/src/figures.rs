@@ -23,7 +23,7 @@ fn channel_name(s: &Session, i: usize) -> String {
 }
 
 /// SI unit from the channel-name suffix (`_m`, `_mps2`, `_rad`).
-fn unit(name: &str) -> &'static str {
+pub(crate) fn unit(name: &str) -> &'static str {
     if name.ends_with("_mps2") {
         "m/s²"
     } else if name.ends_with("_rad") {
