@@ -123,6 +123,7 @@ fn report_writes_figures_whose_numbers_are_the_point_results() {
     // Harmonic dwells are segments 1-3 (time history and FFT), the sweep is segment 4 (PSD).
     let stems = [
         "point_rms",
+        "point_ratio",
         "frequency_response",
         "point01_time",
         "point01_fft",
@@ -182,6 +183,21 @@ fn report_writes_figures_whose_numbers_are_the_point_results() {
             }
         }
     }
+
+    // Every ratio outside the ±25 % band is flagged in the table, and only those: the
+    // quickstart's tip lag parts from theory by several times at its static and 4 Hz points.
+    let outside: usize = results
+        .iter()
+        .flat_map(|r| r["channels"].as_array().expect("channels").iter())
+        .filter_map(|c| c["ratio"].as_f64())
+        .filter(|r| !(1.0 / 1.25..=1.25).contains(r))
+        .count();
+    assert!(outside >= 2, "the quickstart's tip lag ratios");
+    assert_eq!(index.matches("class=\"outside\"").count(), outside);
+    let ratio_svg = std::fs::read_to_string(out.join("point_ratio.svg")).expect("svg");
+    assert!(ratio_svg.contains("outside the band") && ratio_svg.contains("+25 %"));
+    // The control limits read as a table of limits, not one line of JSON.
+    assert!(index.contains("<table class=\"limits\">") && !index.contains("{&quot;"));
 
     // The time-history CSV holds the 4 s record window: 1024 samples at 256 Hz.
     let th = std::fs::read_to_string(out.join("point02_time.csv")).expect("csv");

@@ -128,10 +128,11 @@ fn report_of_the_fixture_writes_every_figure() {
     let out = scratch("fixture-report").join("report");
     let o = gustrig(&["report", s(&fixture()), "--out", s(&out)]);
     let stdout = must_succeed(&o, "report");
-    assert!(stdout.contains("4 figures for 2 points"), "{stdout}");
+    assert!(stdout.contains("5 figures for 2 points"), "{stdout}");
     let index = std::fs::read_to_string(out.join("index.html")).expect("index.html");
     for stem in [
         "point_rms",
+        "point_ratio",
         "frequency_response",
         "point01_time",
         "point01_fft",

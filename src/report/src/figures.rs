@@ -54,6 +54,7 @@ pub fn build_with_curve(s: &Session, curve: Option<&ModelCurve>) -> Vec<Built> {
     let mut out = Vec::new();
     if !s.points.is_empty() {
         out.push(point_rms(s));
+        out.push(point_ratio(s));
     }
     if s.points.iter().any(|p| p.kind == Kind::Harmonic) {
         out.push(frequency_response(s, curve));
@@ -177,6 +178,95 @@ fn point_rms(s: &Session) -> Built {
         caption:
             "RMS about the record mean per point and channel (test: measured, theory: predicted)"
                 .into(),
+    }
+}
+
+/// How far test may sit from theory before a point is flagged: ±25 % on an RMS, the scatter
+/// the paper's own theory-test comparisons of gust response show away from resonance.
+pub const RATIO_TOLERANCE: f64 = 0.25;
+
+/// Whether a measured/predicted ratio lies outside the tolerance band (1 / (1 + tol), 1 + tol).
+pub fn ratio_outside(r: f64) -> bool {
+    r.is_finite() && !(1.0 / (1.0 + RATIO_TOLERANCE)..=1.0 + RATIO_TOLERANCE).contains(&r)
+}
+
+/// Measured over predicted RMS per point and channel, on a log axis with the tolerance band;
+/// the points outside it in their own series, so a reader sees at once where the model and
+/// the wing part. A point whose prediction is zero (a static point's RMS) has no ratio.
+fn point_ratio(s: &Session) -> Built {
+    let pts: Vec<&Point> = s.points.iter().collect();
+    let x: Vec<f64> = (0..pts.len()).map(|i| i as f64).collect();
+    let categories: Vec<String> = pts
+        .iter()
+        .enumerate()
+        .map(|(i, p)| point_category(i, p))
+        .collect();
+    let edge = |v: f64| Series {
+        name: if v > 1.0 {
+            format!("+{:.0} %", RATIO_TOLERANCE * 100.0)
+        } else {
+            format!("-{:.0} %", (1.0 - v) * 100.0)
+        },
+        x: vec![-0.5, pts.len() as f64 - 0.5],
+        y: vec![v, v],
+        style: Style::Line,
+        colour: 3,
+    };
+    let panels = (0..N)
+        .map(|i| {
+            let name = channel_name(s, i);
+            let ratio: Vec<f64> = pts
+                .iter()
+                .map(|q| {
+                    let (m, p) = rms_of(q, i);
+                    if p > 0.0 { m / p } else { f64::NAN }
+                })
+                .collect();
+            let flagged: Vec<f64> = ratio
+                .iter()
+                .map(|r| if ratio_outside(*r) { *r } else { f64::NAN })
+                .collect();
+            Panel {
+                title: format!("{name}: test / theory RMS"),
+                x_label: "point (order in the plan)".into(),
+                y_label: "measured / predicted".into(),
+                log_y: true,
+                x_categories: categories.clone(),
+                series: vec![
+                    edge(1.0 + RATIO_TOLERANCE),
+                    edge(1.0 / (1.0 + RATIO_TOLERANCE)),
+                    Series {
+                        name: "test / theory".into(),
+                        x: x.clone(),
+                        y: ratio,
+                        style: Style::Markers,
+                        colour: 0,
+                    },
+                    Series {
+                        name: "outside the band".into(),
+                        x: x.clone(),
+                        y: flagged,
+                        style: Style::Markers,
+                        colour: 4,
+                    },
+                ],
+            }
+        })
+        .collect();
+    Built {
+        figure: Figure {
+            stem: "point_ratio".into(),
+            title: "Measured / predicted RMS per point, with the tolerance band".into(),
+            panels,
+        },
+        csv: results_csv(&pts),
+        caption: format!(
+            "Test over theory RMS per point and channel; the band is ±{:.0} % (1/{:.2} to \
+             {:.2}); points outside it are flagged here and in the table",
+            RATIO_TOLERANCE * 100.0,
+            1.0 + RATIO_TOLERANCE,
+            1.0 + RATIO_TOLERANCE
+        ),
     }
 }
 

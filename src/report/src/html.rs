@@ -20,6 +20,28 @@ pub(crate) fn fmt(v: f64) -> String {
     }
 }
 
+/// A metadata value that is a JSON object (the control limits) as a two-column table, so it
+/// reads as limits and wraps on the page instead of one long line; None for other values.
+fn json_object_table(v: &str) -> Option<String> {
+    let serde_json::Value::Object(m) = serde_json::from_str::<serde_json::Value>(v).ok()? else {
+        return None;
+    };
+    let mut t = String::from("<table class=\"limits\">");
+    for (k, x) in &m {
+        let text = match x {
+            serde_json::Value::String(s) => s.clone(),
+            other => other.to_string(),
+        };
+        t.push_str(&format!(
+            "<tr><td class=\"l\">{}</td><td>{}</td></tr>",
+            esc(k),
+            esc(&text)
+        ));
+    }
+    t.push_str("</table>");
+    Some(t)
+}
+
 pub fn index(session_path: &Path, s: &Session, figs: &[&Built]) -> String {
     let name = session_path
         .file_name()
@@ -56,7 +78,7 @@ pub fn index(session_path: &Path, s: &Session, figs: &[&Built]) -> String {
             h.push_str(&format!(
                 "<tr><td class=\"l\">{}</td><td class=\"l\">{}</td></tr>\n",
                 esc(k),
-                esc(v)
+                json_object_table(v).unwrap_or_else(|| esc(v))
             ));
         }
         h.push_str("</table>\n");
@@ -90,14 +112,20 @@ pub fn index(session_path: &Path, s: &Session, figs: &[&Built]) -> String {
                     r.samples
                 ));
             }
+            let ratio = match c.ratio {
+                Some(v) if crate::figures::ratio_outside(v) => format!(
+                    "<td class=\"outside\" style=\"background:#fdd\" title=\"outside the \
+                     ±{:.0} % band\"><b>{v:.3}</b></td>",
+                    crate::figures::RATIO_TOLERANCE * 100.0
+                ),
+                Some(v) => format!("<td>{v:.3}</td>"),
+                None => "<td>-</td>".into(),
+            };
             h.push_str(&format!(
-                "<td class=\"l\">{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n",
+                "<td class=\"l\">{}</td><td>{}</td><td>{}</td>{ratio}</tr>\n",
                 esc(&c.channel),
                 fmt(c.measured_rms),
                 fmt(c.predicted_rms),
-                c.ratio
-                    .map(|v| format!("{v:.3}"))
-                    .unwrap_or_else(|| "-".into())
             ));
         }
     }

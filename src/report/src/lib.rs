@@ -16,5 +16,5 @@ mod html;
 
 pub use data::{Kind, Session, load};
 pub use error::ReportError;
-pub use figures::{Built, ModelCurve, build, build_with_curve};
+pub use figures::{Built, ModelCurve, RATIO_TOLERANCE, build, build_with_curve, ratio_outside};
 pub use html::index;
