@@ -93,7 +93,15 @@ fn a_sweep_session_predicts_flutter_below_the_truth_and_the_margin_falls() {
         let f = s["flutter_margin"].as_f64().expect("F");
         assert!(f > 0.0 && f < last_margin, "F falls with q: {s}");
         assert!(s["flutter_margin_sigma"].as_f64().expect("sigma") > 0.0);
-        assert!(s["dynamic_pressure_pa"].as_f64().expect("q") > 0.0);
+        // The step's dynamic pressure is the rig's air density's q at its airspeed.
+        let (q, u) = (
+            s["dynamic_pressure_pa"].as_f64().expect("q"),
+            s["airspeed_mps"].as_f64().expect("U"),
+        );
+        assert!(
+            (q / (0.5 * 1.225 * u * u) - 1.0).abs() < 1e-9,
+            "q {q} at {u} m/s"
+        );
         last_margin = f;
     }
     let pred = c["predicted_flutter_speed_mps"]

@@ -123,15 +123,17 @@ fn simulate_json_rms_and_csv() {
         csv.to_str().expect("utf8"),
         "--json",
     ]));
-    for k in [
-        "root_displacement_m",
-        "midspan_flap_accel_mps2",
-        "tip_flap_accel_mps2",
-        "tip_lag_accel_mps2",
-        "tip_twist_rad",
+    // The model is deterministic: its RMS at the paper's 12.5 Hz point, pinned (a change of
+    // the physics moves them and must say so in EXPERIMENTS.md).
+    for (k, want) in [
+        ("root_displacement_m", 1.8078939650620834e-4),
+        ("midspan_flap_accel_mps2", 6.1056725056704515),
+        ("tip_flap_accel_mps2", 4.274455143091059),
+        ("tip_lag_accel_mps2", 5.737305304831759e-2),
+        ("tip_twist_rad", 1.4298937487140684e-3),
     ] {
         let r = v["rms"][k].as_f64().expect(k);
-        assert!(r.is_finite() && r > 0.0, "{k} = {r}");
+        assert!((r / want - 1.0).abs() < 1e-9, "{k} = {r}, pinned {want}");
     }
     let text = std::fs::read_to_string(&csv).expect("csv");
     assert_eq!(text.lines().count(), 1 + 6 * 256);
