@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use gustrig_config::{RigConfig, SupportSelect};
+use gustrig_config::SupportSelect;
 use gustrig_report::{Kind, ModelCurve, Session};
 use gustrig_study::cases::{CaseResult, Context};
 use gustrig_study::spec::{FORMAT_VERSION, Harmonic, RigIdentity, Spec, Study};
@@ -40,8 +40,7 @@ pub fn model_curve(path: &Path, s: &Session) -> Option<ModelCurve> {
     if pts.len() < 2 {
         return None;
     }
-    let text = gustrig_telemetry::read_attachment(path, "rig.toml").ok()??;
-    let cfg = RigConfig::from_toml_str(&String::from_utf8_lossy(&text), "rig.toml").ok()?;
+    let cfg = s.rig.as_ref()?;
     let base = cfg
         .model_params(&SupportSelect::Named(support.clone()))
         .ok()?;

@@ -6,8 +6,6 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use gustrig_control::TestPlan;
-
 use crate::data::{Kind, N, Session};
 use crate::figure::{Figure, Panel, Series, Style};
 use crate::figures::{Built, unit};
@@ -45,16 +43,11 @@ pub fn summarize(path: &Path, report_dir: &str, s: &Session) -> SessionSummary {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| path.display().to_string());
-    let plan = gustrig_telemetry::read_attachment(path, "plan.toml")
-        .ok()
-        .flatten()
-        .and_then(|d| TestPlan::from_toml_str(&String::from_utf8_lossy(&d), &name).ok());
-    let default_support = gustrig_telemetry::read_attachment(path, "rig.toml")
-        .ok()
-        .flatten()
-        .and_then(|d| {
-            gustrig_config::RigConfig::from_toml_str(&String::from_utf8_lossy(&d), &name).ok()
-        })
+    // The session's own plan and rig, as `load` read them.
+    let plan = s.plan.as_ref();
+    let default_support = s
+        .rig
+        .as_ref()
         .map(|c| c.root.default_support.clone())
         .unwrap_or_else(|| "default".into());
     let start_utc = s
@@ -67,9 +60,7 @@ pub fn summarize(path: &Path, report_dir: &str, s: &Session) -> SessionSummary {
         .points
         .iter()
         .map(|p| {
-            let seg = plan
-                .as_ref()
-                .and_then(|pl| pl.segments.get(p.result.segment as usize));
+            let seg = plan.and_then(|pl| pl.segments.get(p.result.segment as usize));
             PointRow {
                 label: p.result.label.clone(),
                 kind: p.kind,

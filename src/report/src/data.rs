@@ -85,8 +85,9 @@ pub struct Session {
     /// Per segment, the recording ticks' fresh gust-probe samples with a turning cylinder,
     /// for the calibration check (typed blocks only: sessions from v3 on).
     pub probe: BTreeMap<u32, Vec<ProbeSample>>,
-    /// The session's own rig file, when the report needs it (a clearance, probe dwells).
+    /// The session's own rig file and plan (None when an attachment is missing or unreadable).
     pub rig: Option<gustrig_config::RigConfig>,
+    pub plan: Option<gustrig_control::TestPlan>,
 }
 
 #[derive(Deserialize)]
@@ -247,13 +248,9 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> Result<Session, 
             }
         })
         .collect();
-    // The rig file only when a figure needs it: the margin fit's density, the probe's
-    // calibration check.
-    let rig = if clearance.is_empty() && probe.is_empty() {
-        None
-    } else {
-        session_rig(path)
-    };
+    // The session's own rig and plan, in one read of the file: the margin fit's density, the
+    // probe's calibration check, each point's support and θ0, the model curve.
+    let (rig, plan) = attached_rig_and_plan(path);
     let air_density_kg_per_m3 = rig.as_ref().map_or(1.225, |c| c.aero.air_density_kg_per_m3);
     Ok(Session {
         points,
@@ -265,13 +262,31 @@ pub fn load(path: &Path, progress: &mut dyn FnMut(u64, u64)) -> Result<Session, 
         trips,
         probe,
         rig,
+        plan,
     })
 }
 
 /// The session's attached rig file (through the summary's index: no chunk is read again).
-fn session_rig(path: &Path) -> Option<gustrig_config::RigConfig> {
-    let text = gustrig_telemetry::read_attachment(path, "rig.toml").ok()??;
-    gustrig_config::RigConfig::from_toml_str(&String::from_utf8_lossy(&text), "rig.toml").ok()
+fn attached_rig_and_plan(
+    path: &Path,
+) -> (
+    Option<gustrig_config::RigConfig>,
+    Option<gustrig_control::TestPlan>,
+) {
+    let Ok(files) = gustrig_telemetry::read_attachments(path, &["rig.toml", "plan.toml"]) else {
+        return (None, None);
+    };
+    let text = |i: usize| {
+        files
+            .get(i)
+            .cloned()
+            .flatten()
+            .map(|d| String::from_utf8_lossy(&d).into_owned())
+    };
+    (
+        text(0).and_then(|t| gustrig_config::RigConfig::from_toml_str(&t, "rig.toml").ok()),
+        text(1).and_then(|t| gustrig_control::TestPlan::from_toml_str(&t, "plan.toml").ok()),
+    )
 }
 
 fn first_n(v: &[f64]) -> [f64; N] {

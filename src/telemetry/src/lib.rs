@@ -28,7 +28,10 @@ pub use messages::{
     MessageRef, SessionMessages, read_messages, read_messages_bytes, read_messages_where,
     visit_messages,
 };
-pub use reader::{ChannelInfo, SessionSummary, read_attachment, read_summary, read_summary_bytes};
+pub use reader::{
+    ChannelInfo, SessionSummary, read_attachment, read_attachments, read_summary,
+    read_summary_bytes,
+};
 pub use recover::{RecoverReport, recover, recover_bytes};
 pub use schema::{
     FIRST_SCHEMA_VERSION, LOG_TIME_ORIGIN_KEY, SESSION_SCHEMA_VERSION, Topic, log_time_origin_of,

@@ -51,6 +51,14 @@ pub fn read_summary(path: &Path) -> Result<SessionSummary, TelemetryError> {
 /// hour-long session without decompressing its chunks; a file without a summary (recovered,
 /// cut off) is walked instead.
 pub fn read_attachment(path: &Path, name: &str) -> Result<Option<Vec<u8>>, TelemetryError> {
+    Ok(read_attachments(path, &[name])?.pop().flatten())
+}
+
+/// Several attachments from one read of the file, in the order of `names`.
+pub fn read_attachments(
+    path: &Path,
+    names: &[&str],
+) -> Result<Vec<Option<Vec<u8>>>, TelemetryError> {
     let p = path.display().to_string();
     let bytes = std::fs::read(path).map_err(|source| TelemetryError::Io {
         path: p.clone(),
@@ -59,22 +67,30 @@ pub fn read_attachment(path: &Path, name: &str) -> Result<Option<Vec<u8>>, Telem
     if let Ok(Some(summary)) = mcap::Summary::read(&bytes)
         && !summary.attachment_indexes.is_empty()
     {
-        if let Some(index) = summary.attachment_indexes.iter().find(|a| a.name == name) {
-            return mcap::read::attachment(&bytes, index)
-                .map(|a| Some(a.data.into_owned()))
-                .map_err(|source| TelemetryError::Mcap { path: p, source });
-        }
-        return Ok(None);
+        return names
+            .iter()
+            .map(
+                |name| match summary.attachment_indexes.iter().find(|a| a.name == *name) {
+                    Some(index) => mcap::read::attachment(&bytes, index)
+                        .map(|a| Some(a.data.into_owned()))
+                        .map_err(|source| TelemetryError::Mcap {
+                            path: p.clone(),
+                            source,
+                        }),
+                    None => Ok(None),
+                },
+            )
+            .collect();
     }
-    let mut found = None;
+    let mut found: Vec<Option<Vec<u8>>> = vec![None; names.len()];
     scan::scan(
         &bytes,
         &mut |item| {
             if let Item::Attachment { header, data } = item
-                && header.name == name
-                && found.is_none()
+                && let Some(i) = names.iter().position(|n| *n == header.name)
+                && found[i].is_none()
             {
-                found = Some(data.into_owned());
+                found[i] = Some(data.into_owned());
             }
         },
         &mut |_, _| {},
