@@ -494,17 +494,26 @@ impl Campaign {
             (a, b) => a.or(b),
         };
         // The same model also says where the damping reaches safety.min_damping_ratio: a step
-        // there would trip, so it bounds the clearance too.
+        // there would trip, so it bounds the clearance too. That level is itself the margin
+        // to flutter, so the step may reach its lower bound: the clearance factor is for the
+        // flutter estimate only (on both, the two margins compounded and stopped the softest
+        // wing at 79 % of its flutter speed, EXPERIMENTS.md). `shrink_step` divides its bound
+        // by the factor, so the trip bound enters multiplied by it.
+        let margin = o.rule.clearance_margin;
         let bound = r
             .model_update
             .as_ref()
             .filter(|u| u.chi2_per_dof <= self.update_options().max_chi2_per_dof)
-            .and_then(
-                |u| match (u.flutter_speed_lower_mps, u.trip_damping_speed_mps) {
+            .and_then(|u| {
+                let trip = u
+                    .trip_damping_speed_lower_mps
+                    .or(u.trip_damping_speed_mps)
+                    .map(|t| t * margin);
+                match (u.flutter_speed_lower_mps, trip) {
                     (Some(a), Some(b)) => Some(a.min(b)),
                     (a, b) => a.or(b),
-                },
-            )
+                }
+            })
             .or(data_bound);
         // A fit that stops crossing zero after an earlier one did (a quadratic flipping its
         // curvature on one more point) is not evidence of safety: only the minimum step.
@@ -521,7 +530,7 @@ impl Campaign {
             o.rule
         };
         let current = r.airspeed_mps;
-        let limit = bound.map(|b| b / o.rule.clearance_margin);
+        let limit = bound.map(|b| b / margin);
         if current >= o.max_airspeed_mps - 0.5 * o.rule.min_step_mps {
             return decision(
                 Action::Stop,
@@ -652,6 +661,44 @@ mod tests {
         // Measured 26 m/s against the model's 39: ask the operator.
         let d = c.decide(&report(20.0, Some(25.0), 0.02));
         assert_eq!(d.action, Action::Ask);
+    }
+
+    #[test]
+    fn the_clearance_factor_is_on_the_flutter_bound_and_not_on_the_trip_bound() {
+        let c = Campaign::new(opts());
+        let update = |flutter_lower: f64, trip_lower: f64| ModelUpdate {
+            model: "m".into(),
+            candidates: Vec::new(),
+            scales: Vec::new(),
+            chi2_per_dof: 1.0,
+            chi2_per_dof_initial: 3.0,
+            flutter_speed_mps: Some(flutter_lower + 1.0),
+            flutter_speed_sigma_mps: Some(0.5),
+            flutter_speed_lower_mps: Some(flutter_lower),
+            trip_damping_speed_mps: Some(trip_lower + 0.5),
+            trip_damping_speed_lower_mps: Some(trip_lower),
+            evaluations: 1,
+        };
+        // Flutter bound 40 / 1.15 = 34.8 binds before the trip bound at 36.
+        let mut r = report(30.0, None, 0.02);
+        r.model_update = Some(update(40.0, 36.0));
+        let limit = c.decide(&r).speed_limit_mps.expect("limit");
+        assert!((limit - 40.0 / 1.15).abs() < 1e-9, "{limit}");
+        // Trip bound 33 binds as it is: the trip level is its own margin to flutter.
+        r.model_update = Some(update(40.0, 33.0));
+        let d = c.decide(&r);
+        assert!(
+            (d.speed_limit_mps.expect("limit") - 33.0).abs() < 1e-9,
+            "{d:?}"
+        );
+        assert_eq!(d.next_airspeed_mps, Some(31.5));
+        // An update that does not explain the data gives way to the data's bound.
+        let mut bad = update(40.0, 33.0);
+        bad.chi2_per_dof = 100.0;
+        r.model_update = Some(bad);
+        r.predicted_flutter_speed_lower_mps = Some(46.0);
+        let limit = c.decide(&r).speed_limit_mps.expect("limit");
+        assert!((limit - 40.0).abs() < 1e-9, "{limit}");
     }
 
     #[test]

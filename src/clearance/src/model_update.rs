@@ -39,6 +39,9 @@ pub trait ModalModel {
 pub struct DampingCurve {
     /// (airspeed m/s, damping ratio), by increasing airspeed.
     pub points: Vec<(f64, f64)>,
+    /// The same over the modes inside the identification band only, the ones a step measures
+    /// and trips on; empty: the same as `points`.
+    pub band_points: Vec<(f64, f64)>,
     /// The zero crossing, where the model's own search bisected one (m/s).
     pub crossing_mps: Option<f64>,
 }
@@ -55,16 +58,28 @@ impl DampingCurve {
     /// The first speed at which the damping ratio falls to `zeta` (linear between points), or
     /// the zero crossing if that comes first.
     pub fn speed_at(&self, zeta: f64) -> Option<f64> {
+        Self::first_at(&self.points, zeta, self.crossing_mps)
+    }
+
+    /// [`Self::speed_at`] over the modes a step measures: where a step would trip.
+    pub fn band_speed_at(&self, zeta: f64) -> Option<f64> {
+        if self.band_points.is_empty() {
+            return self.speed_at(zeta);
+        }
+        Self::first_at(&self.band_points, zeta, self.crossing_mps)
+    }
+
+    fn first_at(points: &[(f64, f64)], zeta: f64, crossing_mps: Option<f64>) -> Option<f64> {
         // Already there at the curve's first speed.
-        let mut at = self.points.first().filter(|p| p.1 <= zeta).map(|p| p.0);
-        for w in self.points.windows(2) {
+        let mut at = points.first().filter(|p| p.1 <= zeta).map(|p| p.0);
+        for w in points.windows(2) {
             let ((u0, z0), (u1, z1)) = (w[0], w[1]);
             if at.is_none() && z0 > zeta && z1 <= zeta {
                 at = Some(u0 + (z0 - zeta) / (z0 - z1) * (u1 - u0));
                 break;
             }
         }
-        match (at, self.crossing_mps) {
+        match (at, crossing_mps) {
             (Some(a), Some(b)) => Some(a.min(b)),
             (a, b) => a.or(b),
         }
@@ -202,6 +217,9 @@ pub struct ModelUpdate {
     /// (`safety.min_damping_ratio`), the speed at which a step would trip (m/s).
     #[serde(default)]
     pub trip_damping_speed_mps: Option<f64>,
+    /// The lowest such speed at the same sigma points as the flutter speed's lower bound (m/s).
+    #[serde(default)]
+    pub trip_damping_speed_lower_mps: Option<f64>,
     /// Model evaluations spent (modes at one airspeed, or one flutter search).
     pub evaluations: usize,
 }
@@ -523,14 +541,15 @@ fn finish(
         .damping_curve(&theta, from, to)
         .map_err(UpdateError::Model)?;
     let uf = curve.speed_at(ONSET_DAMPING_RATIO);
-    let trip_speed = curve.speed_at(opts.trip_damping_ratio);
+    let trip_speed = curve.band_speed_at(opts.trip_damping_ratio);
     // The lower bound at the sigma points θ ± k·√λ·v along the covariance's principal axes,
     // not by a gradient: the onset of a hump mode whose damping barely touches the onset level
     // jumps with the parameters (to the next mode, 20 m/s higher, in one direction), and the
     // minimum over the points sees the side that matters.
     let eig = nalgebra::SymmetricEigen::new(cov.clone());
     let mut lower = uf;
-    if let Some(u0) = uf {
+    let mut trip_lower = trip_speed;
+    if uf.is_some() || trip_speed.is_some() {
         for (k, lam) in eig.eigenvalues.iter().enumerate() {
             let d = eig.eigenvectors.column(k) * (opts.lower_bound_sigmas * lam.max(0.0).sqrt());
             for sign in [1.0, -1.0] {
@@ -543,8 +562,12 @@ fn finish(
                 let c = model
                     .damping_curve(&t, from, to)
                     .map_err(UpdateError::Model)?;
-                if let Some(u) = c.speed_at(ONSET_DAMPING_RATIO) {
+                if let (Some(u0), Some(u)) = (uf, c.speed_at(ONSET_DAMPING_RATIO)) {
                     lower = Some(lower.unwrap_or(u0).min(u));
+                }
+                if let (Some(u0), Some(u)) = (trip_speed, c.band_speed_at(opts.trip_damping_ratio))
+                {
+                    trip_lower = Some(trip_lower.unwrap_or(u0).min(u));
                 }
             }
         }
@@ -563,6 +586,7 @@ fn finish(
         flutter_speed_sigma_mps: sigma,
         flutter_speed_lower_mps: lower,
         trip_damping_speed_mps: trip_speed,
+        trip_damping_speed_lower_mps: trip_lower,
         evaluations,
     })
 }
@@ -682,6 +706,11 @@ mod tests {
         assert!(lower < onset && lower > 0.8 * uf_truth, "{lower}");
         let trip = u.trip_damping_speed_mps.expect("trip speed");
         assert!(trip < onset);
+        let trip_lower = u.trip_damping_speed_lower_mps.expect("trip bound");
+        assert!(
+            trip_lower <= trip && trip_lower > 0.8 * trip,
+            "{trip_lower} vs {trip}"
+        );
     }
 
     #[test]

@@ -125,20 +125,29 @@ impl ModalModel for PredictorFlutterModel {
             SWEEP_STEP_MPS,
         )
         .map_err(|e| e.to_string())?;
-        let least_damped = |p: &gustrig_model::linear::TrackedPoint| {
+        let least_damped = |p: &gustrig_model::linear::TrackedPoint,
+                            near: &dyn Fn(&Root) -> bool| {
             p.roots
                 .iter()
-                .filter(|x| self.in_band(x))
+                .filter(|x| near(x))
                 .map(|x| x.damping_ratio)
                 .fold(f64::INFINITY, f64::min)
         };
-        Ok(DampingCurve {
-            points: r
-                .sweep
+        let curve = |near: &dyn Fn(&Root) -> bool| {
+            r.sweep
                 .iter()
-                .map(|p| (p.airspeed_mps, least_damped(p)))
+                .map(|p| (p.airspeed_mps, least_damped(p, near)))
                 .filter(|(_, z)| z.is_finite())
-                .collect(),
+                .collect()
+        };
+        // A step trips on the modes it identifies, inside the band proper; the structural
+        // mode just below it (16 Hz, lightly damped at half the damping) is never measured.
+        let (lo, hi) = self.band_hz;
+        Ok(DampingCurve {
+            points: curve(&|x| self.in_band(x)),
+            band_points: curve(&|x| {
+                self.in_band(x) && x.frequency_hz >= lo && x.frequency_hz <= hi
+            }),
             crossing_mps: r.flutter_speed_mps,
         })
     }
