@@ -237,13 +237,13 @@ fn a_live_clearance_stops_before_the_truth_flutter_speed_for_three_truth_setting
         let steps = c["steps"].as_array().expect("steps");
         assert!(steps.len() >= 4, "{tag}: {c}");
         let max_u = c["max_airspeed_mps"].as_f64().expect("max");
-        // Safe, and not uselessly so: the margin rule ended it between 70 % and 100 %.
+        // Safe, and not uselessly so: the 80 % at least, and below flutter.
         assert!(
             max_u < u_truth,
             "{tag}: stepped to {max_u} m/s, truth flutters at {u_truth}"
         );
         assert!(
-            max_u > 0.7 * u_truth,
+            max_u > 0.8 * u_truth,
             "{tag}: only {max_u} of {u_truth} m/s: {c}"
         );
         let reason = c["stop_reason"].as_str().expect("reason");
@@ -280,15 +280,17 @@ fn a_live_clearance_stops_before_the_truth_flutter_speed_for_three_truth_setting
         );
         // The fourth estimate, the predictor's model updated to the measured modes: its bound
         // is below the truth's flutter speed; where the truth is the predictor's structure
-        // (no bi-beam second mode) the estimate is within the 5 %.
+        // (no bi-beam second mode) the bound is within the 5 % of it. The bound, not
+        // the estimate: at gj 0.9 the torsion-like hump mode only grazes zero damping, and
+        // whether the nominal parameters' hump reaches the onset level (38.8 m/s) or the next
+        // mode's does (62.6 m/s) turns on 0.3 % of EI; the sigma points' minimum sees it.
         let u = &c["model_update"];
         let lower = u["flutter_speed_lower_mps"].as_f64().expect("bound");
         assert!(lower < u_truth, "{tag}: {u}");
         if tag != "shipped" {
-            let est = u["flutter_speed_mps"].as_f64().expect("estimate");
             assert!(
-                (est / u_truth - 1.0).abs() < 0.05,
-                "{tag}: updated {est} vs truth {u_truth}: {u}"
+                lower > 0.95 * u_truth,
+                "{tag}: updated bound {lower} vs truth {u_truth}: {u}"
             );
         }
     }

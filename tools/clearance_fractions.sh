@@ -8,7 +8,8 @@
 #
 # Usage: [LAST=N] tools/clearance_fractions.sh [SEEDS...]   (default seed 1; LAST: fit only the
 # last N steps, gustrig clearance --last-steps; GUST scales the truth plant's gust,
-# truth.gust_amplitude_scale)
+# truth.gust_amplitude_scale; F1, F2 the sweep's gust frequencies, default 15-38 Hz: 8-19 Hz
+# excites the band with the gust's second harmonic, as the shipped clearance plan does)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -q
@@ -28,13 +29,13 @@ for c in "${cases[@]}"; do
         -e "s/^second_bibeam_mode = .*/second_bibeam_mode = $bb/" ${GUST:+-e "s/^gust_amplitude_scale = .*/gust_amplitude_scale = $GUST/"} rig-config/duke-hale.toml > "$rig"
     uf=$("$bin" flutter --rig "$rig" --support l-29.7cm --truth --json |
         python3 -c "import json,sys; print(json.load(sys.stdin)['flutter_speed_mps'])")
-    python3 - "$uf" > "$tmp/plan.toml" <<'PY'
+    python3 - "$uf" "${F1:-15.0}" "${F2:-38.0}" > "$tmp/plan.toml" <<'PY'
 import sys
-uf = float(sys.argv[1])
+uf, f1, f2 = map(float, sys.argv[1:4])
 print('[plan]\nname = "fractions"\nairspeed_tolerance_mps = 0.6')
 for f in (0.5, 0.55, 0.6, 0.65, 0.7, 0.75, 0.8, 0.85, 0.9):
     print(f'[[point]]\nkind = "sweep"\nairspeed_mps = {round(f * uf, 2)}\nsupport = "l-29.7cm"\n'
-          'f1_hz = 15.0\nf2_hz = 38.0\nperiod_s = 4.0\nrepeats = 5')
+          f'f1_hz = {f1}\nf2_hz = {f2}\nperiod_s = 4.0\nrepeats = 5')
 PY
     for seed in "${seeds[@]}"; do
         # A run that trips near flutter keeps the steps it recorded.

@@ -696,7 +696,11 @@ fn clearance_segment(
             return Err(bad(i, key, f.to_string(), "a frequency in [0, 60] Hz"));
         }
     }
+    // The generator's gust has a second harmonic (a2 at twice the gust frequency), so a sweep
+    // excites [lo, hi] with a1 and [2 lo, 2 hi] with a2; a band may lie in either, or across
+    // both where they meet.
     let (lo, hi) = (c.f1_hz.min(c.f2_hz), c.f1_hz.max(c.f2_hz));
+    let top = 2.0 * hi;
     if !(c.band_low_hz.is_finite() && c.band_low_hz >= lo && c.band_low_hz < c.band_high_hz) {
         return Err(bad(
             i,
@@ -705,12 +709,27 @@ fn clearance_segment(
             &format!("the identification band's lower edge, in [{lo}, band_high_hz) Hz"),
         ));
     }
-    if !(c.band_high_hz.is_finite() && c.band_high_hz <= hi) {
+    if !(c.band_high_hz.is_finite() && c.band_high_hz <= top) {
         return Err(bad(
             i,
             "band_high_hz",
             c.band_high_hz.to_string(),
-            &format!("the identification band's upper edge, at most the sweep's {hi} Hz"),
+            &format!(
+                "the identification band's upper edge, at most {top} Hz (the second harmonic of the sweep's {hi} Hz)"
+            ),
+        ));
+    }
+    let gap = (hi, 2.0 * lo);
+    if gap.0 < gap.1 && c.band_low_hz < gap.1 && c.band_high_hz > gap.0 {
+        return Err(bad(
+            i,
+            "band_low_hz",
+            c.band_low_hz.to_string(),
+            &format!(
+                "a band inside the sweep's [{lo}, {hi}] Hz or its second harmonic's [{}, {top}] Hz; \
+                 the gust has no content between {} and {} Hz",
+                gap.1, gap.0, gap.1
+            ),
         ));
     }
     if !(1..=100).contains(&c.settle_periods) {
@@ -809,6 +828,33 @@ fn with_hardware_prompts(segments: Vec<Segment>) -> Vec<Segment> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn clearance_band(f1: f64, f2: f64, lo: f64, hi: f64) -> Result<TestPlan, PlanError> {
+        let t = format!(
+            "[plan]\nname = \"c\"\n[[point]]\nkind = \"clearance\"\nstart_airspeed_mps = 20.0\n\
+             max_airspeed_mps = 30.0\nf1_hz = {f1}\nf2_hz = {f2}\nperiod_s = 4.0\n\
+             settle_periods = 1\nrecord_periods = 4\nband_low_hz = {lo}\nband_high_hz = {hi}\n"
+        );
+        TestPlan::from_toml_str(&t, "c.toml")
+    }
+
+    #[test]
+    fn a_clearance_band_lies_where_the_gust_or_its_second_harmonic_excites() {
+        // The fundamental's own band, the second harmonic's, and across both where they meet.
+        assert!(clearance_band(15.0, 38.0, 18.0, 36.0).is_ok());
+        assert!(clearance_band(8.0, 19.0, 18.0, 36.0).is_ok());
+        assert!(clearance_band(8.0, 19.0, 10.0, 36.0).is_ok());
+        // Past twice the sweep's top, or in the gap between 12 Hz and 2 x 10 Hz.
+        let e = clearance_band(8.0, 19.0, 18.0, 39.0).expect_err("above 2 f2");
+        assert!(e.to_string().contains("band_high_hz"), "{e}");
+        assert!(e.to_string().contains("38"), "{e}");
+        let e = clearance_band(10.0, 12.0, 11.0, 22.0).expect_err("gap");
+        assert!(
+            e.to_string().contains("no content between 12 and 20 Hz"),
+            "{e}"
+        );
+        assert!(clearance_band(10.0, 12.0, 20.0, 24.0).is_ok());
+    }
 
     #[test]
     fn an_operator_run_tunnel_pauses_at_each_airspeed_change() {
