@@ -375,6 +375,18 @@ fn model_updating_recovers_the_truth_stiffness_and_damping_from_the_ten_minute_p
         assert!(a < 0.5 * b, "{ch}: residual {b} -> {a}");
     }
     assert_eq!(j["correlations"].as_array().map(Vec::len), Some(4));
+    // What the four parameters leave is the lag damping the fit was not given (the truth's
+    // is 20 % higher too): the lag accelerometer at the lag mode's 16 Hz, and nothing else.
+    let left = j["unexplained"].as_array().expect("unexplained");
+    assert!(!left.is_empty(), "{j}");
+    for r in left {
+        assert_eq!(r["channel"], "tip_lag_accel_mps2", "{r}");
+        assert_eq!(r["frequency_hz"].as_f64(), Some(16.0), "{r}");
+    }
+    assert_eq!(
+        j["residuals_after"].as_array().map(Vec::len),
+        Some(5 * j["dwells"].as_u64().expect("dwells") as usize)
+    );
     ok(&gustrig(&["config", "check", out.to_str().expect("utf8")]));
     let written = std::fs::read_to_string(&out).expect("fitted file");
     assert!(
@@ -395,6 +407,57 @@ fn model_updating_recovers_the_truth_stiffness_and_damping_from_the_ten_minute_p
     ]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--fit wing.span_m"));
+}
+
+/// With the bi-beam support's second mode in the truth (27.3 Hz, which the predictor lacks), the
+/// fit cannot remove the misfit and says where it is: the dwells next to that mode, 24-28 Hz,
+/// on the wing's accelerometers and the root transducer.
+#[test]
+fn the_residual_no_parameter_removes_is_located_by_channel_and_frequency() {
+    let dir = scratch("calibrate-bibeam");
+    let session = dir.join("ten.mcap");
+    ok(&gustrig(&[
+        "run",
+        "--plan",
+        "rig-config/plans/ten-minutes.toml",
+        "--out",
+        session.to_str().expect("utf8"),
+        "--force",
+    ]));
+    let o = gustrig(&[
+        "calibrate",
+        "model",
+        session.to_str().expect("utf8"),
+        "--rig",
+        "rig-config/duke-hale.toml",
+        "--fit",
+        "wing.gj_n_m2,wing.damping_ratio_flap,wing.damping_ratio_torsion,gust.amplitude_scale",
+        "--out",
+        dir.join("fitted.toml").to_str().expect("utf8"),
+        "--force",
+        "--json",
+    ]);
+    let j: Value = serde_json::from_str(&ok(&o)).expect("JSON");
+    let left = j["unexplained"].as_array().expect("unexplained");
+    assert!(left.len() >= 5, "{j}");
+    for r in left {
+        let f = r["frequency_hz"].as_f64().expect("f");
+        assert!((24.0..=28.0).contains(&f), "{r}");
+        assert!(
+            r["residual"].as_f64().expect("r") > 0.1 * r["measured_amplitude"].as_f64().expect("m")
+        );
+    }
+    // The support's own mode shows at the root transducer as well as on the wing.
+    for ch in ["root_displacement_m", "tip_flap_accel_mps2"] {
+        assert!(left.iter().any(|r| r["channel"] == ch), "{ch}: {j}");
+    }
+    // Largest first, every dwell and channel listed.
+    let all = j["residuals_after"].as_array().expect("all");
+    assert!(
+        all.windows(2)
+            .all(|w| w[0]["residual_sigmas"].as_f64() >= w[1]["residual_sigmas"].as_f64())
+    );
+    assert_eq!(all[0], left[0]);
 }
 
 /// A campaign fitted session by session: the gust scale of a session whose generator made 80 %

@@ -73,6 +73,8 @@ const KEYS: [&str; 7] = [
 #[derive(Debug, Clone)]
 struct Dwell {
     label: String,
+    frequency_hz: f64,
+    airspeed_mps: Option<f64>,
     /// Index of the session in the list, and the tick the predictor starts at for this dwell
     /// (a lead before its record: the model starts from its static equilibrium).
     session: usize,
@@ -108,6 +110,13 @@ struct ModelOut {
     parameters: Vec<ParamOut>,
     residual_rms_before: serde_json::Map<String, serde_json::Value>,
     residual_rms_after: serde_json::Map<String, serde_json::Value>,
+    /// Every dwell and channel's first-harmonic misfit after the fit, largest first.
+    residuals_after: Vec<PointResidual>,
+    /// The misfits above `UNEXPLAINED_SIGMAS` and `UNEXPLAINED_FRACTION` of the line: what
+    /// no fitted parameter removes.
+    unexplained: Vec<PointResidual>,
+    unexplained_sigmas: f64,
+    unexplained_fraction: f64,
     correlations: Vec<Vec<f64>>,
     dwells: usize,
     model_evaluations: usize,
@@ -166,7 +175,7 @@ pub(super) fn read_session(
     let plan = inputs.plan.clone();
     let mut dwells = Vec::new();
     for (i, seg) in plan.segments.iter().enumerate() {
-        let Excitation::Harmonic { .. } = seg.excitation else {
+        let Excitation::Harmonic { frequency_hz } = seg.excitation else {
             continue;
         };
         let ticks: Vec<usize> = records
@@ -185,6 +194,8 @@ pub(super) fn read_session(
             let run_from = ticks.first().map_or(0, |t| t.saturating_sub(LEAD_TICKS));
             dwells.push(Dwell {
                 label: seg.label.clone(),
+                frequency_hz,
+                airspeed_mps: seg.airspeed_mps,
                 session: index,
                 run_from,
                 ticks,
@@ -364,6 +375,66 @@ fn residual_rms(
     m
 }
 
+/// One dwell's first-harmonic misfit on one channel after the fit.
+#[derive(Debug, Clone, Serialize)]
+pub(super) struct PointResidual {
+    pub session: String,
+    pub point: String,
+    pub frequency_hz: f64,
+    pub airspeed_mps: Option<f64>,
+    pub channel: String,
+    /// First-harmonic amplitudes, measured and predicted (the channel's SI unit).
+    pub measured_amplitude: f64,
+    pub predicted_amplitude: f64,
+    /// |predicted - measured| of the complex line (SI), and in the line's measured σ.
+    pub residual: f64,
+    pub residual_sigmas: f64,
+}
+
+/// A misfit the fitted parameters leave that is more than noise and the model's small errors:
+/// a parameter left out of the fit, or structure the model lacks (a mode, a nonlinearity);
+/// above this many σ of the measured line and this fraction of its amplitude. On the virtual rig the lines' σ are tiny (a
+/// reduced χ² of 670 with the right structure, misfits up to 4 % of the line), so σ alone
+/// flags every line; the bi-beam mode the predictor lacks leaves 16-27 % near 25-27 Hz.
+pub(super) const UNEXPLAINED_SIGMAS: f64 = 10.0;
+pub(super) const UNEXPLAINED_FRACTION: f64 = 0.10;
+
+impl PointResidual {
+    fn unexplained(&self) -> bool {
+        self.residual_sigmas > UNEXPLAINED_SIGMAS
+            && self.residual > UNEXPLAINED_FRACTION * self.measured_amplitude
+    }
+}
+
+/// Per dwell and channel, what the fit leaves: where a missing mode shows (which channel,
+/// which frequency), with the largest first.
+fn point_residuals(
+    pred: &[[[f64; 4]; N]],
+    dwells: &[&Dwell],
+    sessions: &[SessionData],
+) -> Vec<PointResidual> {
+    let mut out = Vec::with_capacity(dwells.len() * N);
+    for (p, d) in pred.iter().zip(dwells) {
+        for c in 0..N {
+            let (m, q) = (&d.measured[c], &p[c]);
+            let residual = (q[0] - m[0]).hypot(q[1] - m[1]);
+            out.push(PointResidual {
+                session: sessions[d.session].name.clone(),
+                point: d.label.clone(),
+                frequency_hz: d.frequency_hz,
+                airspeed_mps: d.airspeed_mps,
+                channel: CHANNELS[c].to_string(),
+                measured_amplitude: m[0].hypot(m[1]),
+                predicted_amplitude: q[0].hypot(q[1]),
+                residual,
+                residual_sigmas: residual / d.sigma[c].max(1e-12),
+            });
+        }
+    }
+    out.sort_by(|a, b| b.residual_sigmas.total_cmp(&a.residual_sigmas));
+    out
+}
+
 /// Levenberg–Marquardt on the parameters' relative changes over every dwell of `sessions`;
 /// σ and correlations from the Jacobian at the optimum.
 pub(super) fn fit(
@@ -450,6 +521,7 @@ pub(super) fn fit(
     let pred = eval(&x).map_err(|e| runtime(anyhow!(e)))?;
     evaluations += 1;
     let after = residual_rms(&pred, &dwells);
+    let residuals_after = point_residuals(&pred, &dwells, sessions);
     let dof = (r.len() as f64 - p as f64).max(1.0);
     let chi2 = cost / dof;
     let jtj = jac.transpose() * &jac;
@@ -486,6 +558,7 @@ pub(super) fn fit(
         parameters,
         before,
         after,
+        residuals_after,
         correlations,
         dwells: dwells.len(),
         evaluations,
@@ -501,6 +574,8 @@ pub(super) struct Fit {
     pub parameters: Vec<ParamOut>,
     pub before: serde_json::Map<String, serde_json::Value>,
     pub after: serde_json::Map<String, serde_json::Value>,
+    /// Every dwell and channel's misfit after the fit, largest first.
+    pub residuals_after: Vec<PointResidual>,
     pub correlations: Vec<Vec<f64>>,
     pub dwells: usize,
     pub evaluations: usize,
@@ -570,6 +645,7 @@ pub fn run(a: ModelArgs) -> CmdResult {
         parameters,
         before,
         after,
+        residuals_after,
         correlations,
         dwells,
         evaluations,
@@ -589,6 +665,14 @@ pub fn run(a: ModelArgs) -> CmdResult {
         parameters,
         residual_rms_before: before,
         residual_rms_after: after,
+        unexplained: residuals_after
+            .iter()
+            .filter(|r| r.unexplained())
+            .cloned()
+            .collect(),
+        unexplained_sigmas: UNEXPLAINED_SIGMAS,
+        unexplained_fraction: UNEXPLAINED_FRACTION,
+        residuals_after,
         correlations,
         dwells,
         model_evaluations: evaluations,
@@ -622,6 +706,41 @@ pub fn run(a: ModelArgs) -> CmdResult {
                 v.as_f64().unwrap_or(f64::NAN),
                 out.residual_rms_after[k].as_f64().unwrap_or(f64::NAN)
             );
+        }
+        if out.unexplained.is_empty() {
+            let worst = out.residuals_after.first();
+            println!(
+                "no line's misfit exceeds {UNEXPLAINED_SIGMAS} sigma and {:.0} % of the line after \
+                 the fit{}",
+                100.0 * UNEXPLAINED_FRACTION,
+                worst.map_or(String::new(), |r| format!(
+                    " (the largest: {} at {:.2} Hz, {:.1} sigma, {:.1} %)",
+                    r.channel,
+                    r.frequency_hz,
+                    r.residual_sigmas,
+                    100.0 * r.residual / r.measured_amplitude.max(1e-300)
+                ))
+            );
+        } else {
+            println!(
+                "left after the fit, not explained by the fitted parameters (a parameter left out, \
+                 or structure the model lacks): above {UNEXPLAINED_SIGMAS} sigma and {:.0} % of the \
+                 line ({} of {} lines; the largest):",
+                100.0 * UNEXPLAINED_FRACTION,
+                out.unexplained.len(),
+                out.residuals_after.len()
+            );
+            for r in out.unexplained.iter().take(8) {
+                println!(
+                    "  {:<24} {:>6.2} Hz  {:<28} {:>8.1} sigma  ({:.1} % of the measured {:.4e})",
+                    r.point,
+                    r.frequency_hz,
+                    r.channel,
+                    r.residual_sigmas,
+                    100.0 * r.residual / r.measured_amplitude.max(1e-300),
+                    r.measured_amplitude
+                );
+            }
         }
         println!(
             "{} dwells, {} iterations, {} model evaluations, reduced chi-square {:.2}, {:.1} s; wrote {}",
