@@ -451,6 +451,42 @@ fn the_residual_no_parameter_removes_is_located_by_channel_and_frequency() {
     for ch in ["root_displacement_m", "tip_flap_accel_mps2"] {
         assert!(left.iter().any(|r| r["channel"] == ch), "{ch}: {j}");
     }
+    // The report's model-update section says the same, from the fit's JSON.
+    let fit = dir.join("fit.json");
+    std::fs::write(&fit, &o.stdout).expect("fit JSON");
+    let report = dir.join("report");
+    ok(&gustrig(&[
+        "report",
+        session.to_str().expect("utf8"),
+        "--out",
+        report.to_str().expect("utf8"),
+        "--model-fit",
+        fit.to_str().expect("utf8"),
+    ]));
+    let page = std::fs::read_to_string(report.join("index.html")).expect("index");
+    assert!(page.contains("<h2>Model update</h2>"), "{page}");
+    assert!(
+        page.contains("not explained by the fitted parameters")
+            && page.contains("at 24.00-28.00 Hz"),
+        "{page}"
+    );
+    assert!(report.join("model-fit-residuals.png").is_file());
+    // A file that is not a fit is bad input, naming what is missing.
+    std::fs::write(&fit, "{\"parameters\": []}").expect("write");
+    let bad = gustrig(&[
+        "report",
+        session.to_str().expect("utf8"),
+        "--out",
+        report.to_str().expect("utf8"),
+        "--model-fit",
+        fit.to_str().expect("utf8"),
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&bad.stderr).contains("residual_rms_before"),
+        "{}",
+        String::from_utf8_lossy(&bad.stderr)
+    );
     // Largest first, every dwell and channel listed.
     let all = j["residuals_after"].as_array().expect("all");
     assert!(

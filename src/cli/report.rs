@@ -18,6 +18,11 @@ pub struct ReportArgs {
     /// Output directory (created if missing).
     #[arg(long)]
     pub out: PathBuf,
+    /// A model update's result (`gustrig calibrate model ... --json > FIT.json`): the report
+    /// gets its section, parameters and residuals before and after, and where the fit leaves
+    /// a misfit. A single session only.
+    #[arg(long, value_name = "FIT.json")]
+    pub model_fit: Option<PathBuf>,
 }
 
 /// Progress is worth printing only once reading takes noticeable time.
@@ -25,6 +30,13 @@ const PROGRESS_MIN_BYTES: u64 = 16 << 20;
 
 pub fn run(a: ReportArgs) -> CmdResult {
     if a.session.is_dir() {
+        if let Some(f) = &a.model_fit {
+            return Err(bad_input(anyhow::anyhow!(
+                "--model-fit {}: a campaign directory's report has no model-update section; \
+                 give one session",
+                f.display()
+            )));
+        }
         return campaign(&a.session, &a.out);
     }
     if !a.session.is_file() {
@@ -33,7 +45,13 @@ pub fn run(a: ReportArgs) -> CmdResult {
             a.session.display()
         )));
     }
-    let (session, figures) = one(&a.session, &a.out)?;
+    let fit = a
+        .model_fit
+        .as_deref()
+        .map(gustrig_report::read_model_fit)
+        .transpose()
+        .map_err(bad_input)?;
+    let (session, figures) = one(&a.session, &a.out, fit.as_ref())?;
     println!(
         "report: {figures} figures for {} points in {}",
         session.points.len(),
@@ -44,7 +62,11 @@ pub fn run(a: ReportArgs) -> CmdResult {
 
 /// One session's report into `out`; the loaded session (for a campaign's summary) and the
 /// number of figures written.
-fn one(path: &Path, out: &Path) -> Result<(gustrig_report::Session, usize), crate::exit::Failure> {
+fn one(
+    path: &Path,
+    out: &Path,
+    fit: Option<&gustrig_report::ModelFit>,
+) -> Result<(gustrig_report::Session, usize), crate::exit::Failure> {
     let mut progress = Progress::new(path);
     let session = gustrig_report::load(path, &mut |done, total| progress.update(done, total))
         .map_err(bad_input)?;
@@ -57,7 +79,12 @@ fn one(path: &Path, out: &Path) -> Result<(gustrig_report::Session, usize), crat
             &crate::report_curve::curve_csv(c),
         )?;
     }
-    let figs = gustrig_report::build_with_curve(&session, curve.as_ref());
+    let mut figs = gustrig_report::build_with_curve(&session, curve.as_ref());
+    let mut sections = Vec::new();
+    if let Some(fit) = fit {
+        figs.extend(gustrig_report::model_update::figures(fit));
+        sections.push(gustrig_report::model_update::section(fit));
+    }
     let mut written = Vec::new();
     for (i, f) in figs.iter().enumerate() {
         if progress.shown {
@@ -69,7 +96,7 @@ fn one(path: &Path, out: &Path) -> Result<(gustrig_report::Session, usize), crat
     }
     write(
         &out.join("index.html"),
-        &gustrig_report::index(path, &session, &written),
+        &gustrig_report::index(path, &session, &written, &sections),
     )?;
     Ok((session, written.len()))
 }
@@ -94,7 +121,7 @@ fn campaign(dir: &Path, out: &Path) -> CmdResult {
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| name.clone());
-        match one(p, &out.join(&stem)) {
+        match one(p, &out.join(&stem), None) {
             Ok((s, _)) => summaries.push(campaign::summarize(p, &stem, &s)),
             Err(e) => failed.push((name, e.to_string())),
         }

@@ -182,6 +182,7 @@ pub fn run(a: RunArgs) -> CmdResult {
         crate::report::run(crate::report::ReportArgs {
             session: a.out.clone(),
             out: dir.clone(),
+            model_fit: None,
         })?;
     }
     run_exit(&outcome)

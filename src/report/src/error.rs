@@ -12,4 +12,6 @@ pub enum ReportError {
     NothingToReport { path: PathBuf, topic: &'static str },
     #[error("{path}: {message}")]
     Draw { path: PathBuf, message: String },
+    #[error("{path}: {message}")]
+    ModelFit { path: PathBuf, message: String },
 }

@@ -42,7 +42,8 @@ fn json_object_table(v: &str) -> Option<String> {
     Some(t)
 }
 
-pub fn index(session_path: &Path, s: &Session, figs: &[&Built]) -> String {
+/// The session's page; `sections` (HTML, e.g. the model update's) go before the figures.
+pub fn index(session_path: &Path, s: &Session, figs: &[&Built], sections: &[String]) -> String {
     let name = session_path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
@@ -129,7 +130,11 @@ pub fn index(session_path: &Path, s: &Session, figs: &[&Built]) -> String {
             ));
         }
     }
-    h.push_str("</table>\n<h2>Figures</h2>\n");
+    h.push_str("</table>\n");
+    for sec in sections {
+        h.push_str(sec);
+    }
+    h.push_str("<h2>Figures</h2>\n");
     for f in figs {
         let stem = esc(&f.figure.stem);
         h.push_str(&format!(
