@@ -9,7 +9,7 @@ use std::path::Path;
 use crate::data::{Kind, N, Session};
 use crate::figure::{Figure, Panel, Series, Style};
 use crate::figures::{Built, unit};
-use crate::html::{esc, fmt};
+use crate::html::{esc, fmt, page_head};
 
 /// One session of the campaign, as its summary row needs it.
 #[derive(Debug, Clone)]
@@ -245,16 +245,15 @@ pub fn index(
     failed: &[(String, String)],
     figs: &[&Built],
 ) -> String {
-    let mut h = String::new();
+    let n = dir.display().to_string();
+    let mut h = page_head(
+        &format!("gustrig campaign: {n}"),
+        &format!("Campaign report: {n}"),
+    );
     h.push_str(&format!(
-        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>gustrig campaign: {n}</title>\n\
-         <style>body{{font-family:sans-serif;margin:1.5em}}table{{border-collapse:collapse}}\
-         td,th{{border:1px solid #bbb;padding:2px 6px;text-align:right}}\
-         th{{background:#eee}}td.l{{text-align:left}}img{{max-width:100%}}</style></head><body>\n\
-         <h1>Campaign report: {n}</h1>\n<p>{} sessions, {} points.</p>\n",
+        "<p>{} sessions, {} points.</p>\n",
         sessions.len(),
         sessions.iter().map(|s| s.points.len()).sum::<usize>(),
-        n = esc(&dir.display().to_string())
     ));
     for (name, why) in failed {
         h.push_str(&format!(

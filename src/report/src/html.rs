@@ -12,6 +12,19 @@ pub(crate) fn esc(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
+/// The head of every report page (session and campaign): one style, so the pages read alike.
+pub(crate) fn page_head(title: &str, heading: &str) -> String {
+    format!(
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{}</title>\n\
+         <style>body{{font-family:sans-serif;margin:1.5em}}table{{border-collapse:collapse}}\
+         td,th{{border:1px solid #bbb;padding:2px 6px;text-align:right}}\
+         th{{background:#eee}}td.l{{text-align:left}}img{{max-width:100%}}</style></head><body>\n\
+         <h1>{}</h1>\n",
+        esc(title),
+        esc(heading)
+    )
+}
+
 pub(crate) fn fmt(v: f64) -> String {
     if v.is_finite() {
         format!("{v:.4e}")
@@ -48,15 +61,10 @@ pub fn index(session_path: &Path, s: &Session, figs: &[&Built], sections: &[Stri
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let mut h = String::new();
-    h.push_str(&format!(
-        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>gustrig report: {n}</title>\n\
-         <style>body{{font-family:sans-serif;margin:1.5em}}table{{border-collapse:collapse}}\
-         td,th{{border:1px solid #bbb;padding:2px 6px;text-align:right}}\
-         th{{background:#eee}}td.l{{text-align:left}}img{{max-width:100%}}</style></head><body>\n\
-         <h1>Session report: {n}</h1>\n",
-        n = esc(&name)
-    ));
+    let mut h = page_head(
+        &format!("gustrig report: {name}"),
+        &format!("Session report: {name}"),
+    );
     for (tick, text, rearmed) in &s.trips {
         let at = *tick as f64 / s.sample_rate_hz;
         h.push_str(&match rearmed {
