@@ -409,6 +409,97 @@ fn model_updating_recovers_the_truth_stiffness_and_damping_from_the_ten_minute_p
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--fit wing.span_m"));
 }
 
+/// Sweep points alone update the model with `--sweeps`: their frequency response over the
+/// band, measured against predicted with the same reconstructed gust, recovers the truth's GJ
+/// and damping; without the flag the same session is bad input that names it.
+#[test]
+fn sweeps_alone_update_the_model_with_their_frequency_response() {
+    let dir = scratch("calibrate-sweeps");
+    let text = std::fs::read_to_string("rig-config/duke-hale.toml").expect("rig");
+    let truth_rig = dir.join("rig-truth.toml");
+    std::fs::write(
+        &truth_rig,
+        text.replace("gj_scale = 0.97", "gj_scale = 0.92")
+            .replace("damping_scale = 1.0", "damping_scale = 1.2")
+            .replace("second_bibeam_mode = true", "second_bibeam_mode = false"),
+    )
+    .expect("rig");
+    let plan = dir.join("sweeps.toml");
+    std::fs::write(
+        &plan,
+        "[plan]\nname = \"sweeps\"\nairspeed_tolerance_mps = 0.6\n[[point]]\nkind = \"sweep\"\n\
+         airspeed_mps = 18.5\nsupport = \"l-29.7cm\"\nf1_hz = 0.5\nf2_hz = 40.0\nperiod_s = 4.0\n\
+         repeats = 6\n",
+    )
+    .expect("plan");
+    let session = dir.join("sweeps.mcap");
+    ok(&gustrig(&[
+        "run",
+        "--plan",
+        plan.to_str().expect("utf8"),
+        "--rig",
+        truth_rig.to_str().expect("utf8"),
+        "--out",
+        session.to_str().expect("utf8"),
+        "--force",
+    ]));
+    let fit = |extra: &[&str]| {
+        let out = dir.join("fitted.toml");
+        let mut args = vec![
+            "calibrate",
+            "model",
+            session.to_str().expect("utf8"),
+            "--rig",
+            "rig-config/duke-hale.toml",
+            "--fit",
+            "wing.gj_n_m2,wing.damping_ratio_flap,wing.damping_ratio_torsion,gust.amplitude_scale",
+            "--out",
+            out.to_str().expect("utf8"),
+            "--force",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        gustrig(&args)
+    };
+    let bad = fit(&[]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--sweeps"));
+    let j: Value = serde_json::from_str(&ok(&fit(&["--sweeps"]))).expect("JSON");
+    assert_eq!(j["sweeps"], 1, "{j}");
+    assert_eq!(j["dwells"], 0, "{j}");
+    for (k, want, tol) in [
+        ("wing.gj_n_m2", 1.178 * 0.92, 0.01),
+        ("wing.damping_ratio_flap", 0.02 * 1.2, 0.10),
+        ("wing.damping_ratio_torsion", 0.031 * 1.2, 0.10),
+        ("gust.amplitude_scale", 1.0, 0.02),
+    ] {
+        let p = j["parameters"]
+            .as_array()
+            .expect("parameters")
+            .iter()
+            .find(|p| p["key"] == k)
+            .cloned()
+            .expect("parameter");
+        let got = p["fitted"].as_f64().expect("fitted");
+        assert!(
+            (got / want - 1.0).abs() < tol,
+            "{k}: fitted {got} vs truth {want}: {p}"
+        );
+        assert_eq!(p["determined"], true, "{p}");
+    }
+    for ch in [
+        "midspan_flap_accel_mps2",
+        "tip_flap_accel_mps2",
+        "body_flap_accel_mps2",
+    ] {
+        let (b, a) = (
+            j["frf_misfit_before"][ch].as_f64().expect("before"),
+            j["frf_misfit_after"][ch].as_f64().expect("after"),
+        );
+        assert!(a < 0.5 * b && a < 0.1, "{ch}: FRF misfit {b} -> {a}");
+    }
+}
+
 /// With the bi-beam support's second mode in the truth (27.3 Hz, which the predictor lacks), the
 /// fit cannot remove the misfit and says where it is: the dwells next to that mode, 24-28 Hz,
 /// on the wing's accelerometers and the root transducer.

@@ -5,7 +5,8 @@
 //! frames, as replay does) with the rig file's parameters changed, gives the predicted ones.
 //! Levenberg–Marquardt on the parameters' relative changes minimises the noise-weighted
 //! difference; σ and correlations come from the Jacobian at the optimum, so a parameter the
-//! dwells do not determine shows as such instead of a confident value.
+//! dwells do not determine shows as such instead of a confident value. With `--sweeps` the
+//! sweep points' frequency response over their band joins the fit (`model_sweep.rs`).
 
 use std::path::PathBuf;
 
@@ -19,11 +20,12 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::model_sweep::{Sweep, SweepLines, frf_misfit, predict_sweeps, sweep_residuals};
 use crate::exit::{CmdResult, Failure, bad_input, runtime};
 use gustrig_model::harmonics::HarmonicAccumulator;
 
 /// Channels the predictor predicts (the gust angle, the sixth, is its input).
-const N: usize = 5;
+pub(super) const N: usize = 5;
 
 #[derive(Debug, Args)]
 pub struct ModelArgs {
@@ -46,6 +48,10 @@ pub struct ModelArgs {
     pub force: bool,
     #[arg(long)]
     pub json: bool,
+    /// Fit the sweep points too: their frequency response over the sweep's band, beside the
+    /// dwells' lines.
+    #[arg(long)]
+    pub sweeps: bool,
     /// Fit each session of one campaign directory on its own, into --table (a row per
     /// session: the fitted values, σ, residuals), instead of one fit into --out.
     #[arg(long, requires = "table", conflicts_with = "out")]
@@ -86,12 +92,13 @@ struct Dwell {
 }
 
 pub(super) struct SessionData {
-    name: String,
-    plan: TestPlan,
-    records: Vec<TickRecord>,
+    pub(super) name: String,
+    pub(super) plan: TestPlan,
+    pub(super) records: Vec<TickRecord>,
     /// The support the plan runs (the fitted kr is this one's).
-    support: SupportSelect,
+    pub(super) support: SupportSelect,
     dwells: Vec<Dwell>,
+    sweeps: Vec<Sweep>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -110,6 +117,11 @@ struct ModelOut {
     parameters: Vec<ParamOut>,
     residual_rms_before: serde_json::Map<String, serde_json::Value>,
     residual_rms_after: serde_json::Map<String, serde_json::Value>,
+    /// Per channel, the sweeps' FRF misfit |H pred - H meas| over |H meas| (RMS over lines),
+    /// before and after (empty without --sweeps).
+    frf_misfit_before: serde_json::Map<String, serde_json::Value>,
+    frf_misfit_after: serde_json::Map<String, serde_json::Value>,
+    sweeps: usize,
     /// Every dwell and channel's first-harmonic misfit after the fit, largest first.
     residuals_after: Vec<PointResidual>,
     /// The misfits above `UNEXPLAINED_SIGMAS` and `UNEXPLAINED_FRACTION` of the line: what
@@ -147,7 +159,7 @@ fn lines(values: &mut dyn Iterator<Item = (f64, [f64; N])>) -> Option<([[f64; 4]
 
 /// Rig time the predictor runs before a dwell's record, for its start from the static
 /// equilibrium to settle (the record itself then averages whole cycles).
-const LEAD_TICKS: usize = 3 * 256;
+pub(super) const LEAD_TICKS: usize = 3 * 256;
 
 pub(super) fn read_session(
     path: &std::path::Path,
@@ -210,17 +222,19 @@ pub(super) fn read_session(
         .find_map(|s| s.support.clone())
         .map(SupportSelect::Named)
         .unwrap_or(SupportSelect::Default);
+    let sweeps = super::model_sweep::sweeps_of(&plan, &records, index);
     Ok(SessionData {
         name,
         plan,
         records,
         support,
         dwells,
+        sweeps,
     })
 }
 
 /// The rig with the parameters at `base × (1 + x)`.
-fn rig_at(
+pub(super) fn rig_at(
     base: &RigConfig,
     keys: &[String],
     x: &[f64],
@@ -329,7 +343,7 @@ fn predict(
 }
 
 /// The DAQ anti-alias cutoff of record channel `c` (0: none fitted, no filter).
-fn anti_alias_hz(cfg: &RigConfig, c: usize) -> f64 {
+pub(super) fn anti_alias_hz(cfg: &RigConfig, c: usize) -> f64 {
     let name = CHANNELS[c]
         .trim_end_matches("_mps2")
         .trim_end_matches("_m")
@@ -359,6 +373,9 @@ fn residual_rms(
     dwells: &[&Dwell],
 ) -> serde_json::Map<String, serde_json::Value> {
     let mut m = serde_json::Map::new();
+    if dwells.is_empty() {
+        return m;
+    }
     for c in 0..N {
         let ss: f64 = pred
             .iter()
@@ -435,6 +452,9 @@ fn point_residuals(
     out
 }
 
+/// The predicted lines at one parameter set: every dwell's, and every sweep's FRF.
+type Predicted = (Vec<[[f64; 4]; N]>, Vec<SweepLines>);
+
 /// Levenberg–Marquardt on the parameters' relative changes over every dwell of `sessions`;
 /// σ and correlations from the Jacobian at the optimum.
 pub(super) fn fit(
@@ -442,12 +462,29 @@ pub(super) fn fit(
     keys: &[String],
     sessions: &[SessionData],
     ratio: f64,
+    use_sweeps: bool,
 ) -> Result<Fit, Failure> {
     let dwells: Vec<&Dwell> = sessions.iter().flat_map(|s| s.dwells.iter()).collect();
-    if dwells.len() < keys.len() {
+    let sweeps: Vec<&Sweep> = if use_sweeps {
+        sessions.iter().flat_map(|s| s.sweeps.iter()).collect()
+    } else {
+        Vec::new()
+    };
+    if use_sweeps && sweeps.is_empty() {
+        return Err(bad_input(anyhow!(
+            "--sweeps: {} have no sweep point with two whole periods recorded",
+            sessions
+                .iter()
+                .map(|s| s.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
+    // A sweep gives a line per frequency of its band; a dwell gives one.
+    if sweeps.is_empty() && dwells.len() < keys.len() {
         return Err(bad_input(anyhow!(
             "{}: {} harmonic dwell(s) for {} parameter(s): model updating needs harmonic points \
-             (e.g. rig-config/plans/ten-minutes.toml)",
+             (e.g. rig-config/plans/ten-minutes.toml), or sweep points with --sweeps",
             sessions
                 .iter()
                 .map(|s| s.name.as_str())
@@ -457,12 +494,24 @@ pub(super) fn fit(
             keys.len()
         )));
     }
-    let eval = |x: &[f64]| predict(base, keys, x, sessions, &dwells, ratio);
+    // Dwells' lines and sweeps' FRF lines, one residual vector.
+    let eval = |x: &[f64]| -> Result<Predicted, String> {
+        Ok((
+            predict(base, keys, x, sessions, &dwells, ratio)?,
+            predict_sweeps(base, keys, x, sessions, &sweeps)?,
+        ))
+    };
+    let all_residuals = |(d, w): &Predicted| {
+        let mut v = residuals(d, &dwells).data.as_vec().clone();
+        v.extend(sweep_residuals(w));
+        DVector::from_vec(v)
+    };
     let p = keys.len();
     let mut x = vec![0.0; p];
     let pred0 = eval(&x).map_err(|e| runtime(anyhow!(e)))?;
-    let before = residual_rms(&pred0, &dwells);
-    let mut r = residuals(&pred0, &dwells);
+    let before = residual_rms(&pred0.0, &dwells);
+    let frf_before = frf_misfit(&pred0.1, &CHANNELS[..N]);
+    let mut r = all_residuals(&pred0);
     let mut cost = r.norm_squared();
     let mut evaluations = 1;
     let mut lambda = 1e-3;
@@ -476,7 +525,7 @@ pub(super) fn fit(
             .map(|j| {
                 let mut xj = x.clone();
                 xj[j] += h;
-                Ok((residuals(&eval(&xj)?, &dwells) - &r) / h)
+                Ok((all_residuals(&eval(&xj)?) - &r) / h)
             })
             .collect();
         evaluations += p;
@@ -501,7 +550,7 @@ pub(super) fn fit(
                 lambda *= 10.0;
                 continue;
             };
-            let rn = residuals(&pn, &dwells);
+            let rn = all_residuals(&pn);
             let cn = rn.norm_squared();
             if cn < cost {
                 let rel = (cost - cn) / cost.max(1e-300);
@@ -520,8 +569,9 @@ pub(super) fn fit(
     }
     let pred = eval(&x).map_err(|e| runtime(anyhow!(e)))?;
     evaluations += 1;
-    let after = residual_rms(&pred, &dwells);
-    let residuals_after = point_residuals(&pred, &dwells, sessions);
+    let after = residual_rms(&pred.0, &dwells);
+    let frf_after = frf_misfit(&pred.1, &CHANNELS[..N]);
+    let residuals_after = point_residuals(&pred.0, &dwells, sessions);
     let dof = (r.len() as f64 - p as f64).max(1.0);
     let chi2 = cost / dof;
     let jtj = jac.transpose() * &jac;
@@ -558,9 +608,12 @@ pub(super) fn fit(
         parameters,
         before,
         after,
+        frf_before,
+        frf_after,
         residuals_after,
         correlations,
         dwells: dwells.len(),
+        sweeps: sweeps.len(),
         evaluations,
         iterations,
         chi2,
@@ -574,10 +627,15 @@ pub(super) struct Fit {
     pub parameters: Vec<ParamOut>,
     pub before: serde_json::Map<String, serde_json::Value>,
     pub after: serde_json::Map<String, serde_json::Value>,
+    /// Per channel, the sweeps' FRF misfit relative to the measured FRF (empty without
+    /// sweeps).
+    pub frf_before: serde_json::Map<String, serde_json::Value>,
+    pub frf_after: serde_json::Map<String, serde_json::Value>,
     /// Every dwell and channel's misfit after the fit, largest first.
     pub residuals_after: Vec<PointResidual>,
     pub correlations: Vec<Vec<f64>>,
     pub dwells: usize,
+    pub sweeps: usize,
     pub evaluations: usize,
     pub iterations: usize,
     pub chi2: f64,
@@ -645,13 +703,16 @@ pub fn run(a: ModelArgs) -> CmdResult {
         parameters,
         before,
         after,
+        frf_before,
+        frf_after,
         residuals_after,
         correlations,
         dwells,
+        sweeps,
         evaluations,
         iterations,
         chi2,
-    } = fit(&base, &keys, &sessions, ratio)?;
+    } = fit(&base, &keys, &sessions, ratio, a.sweeps)?;
     let fitted_cfg =
         rig_at(&base, &keys, &x, &sessions[0].support).map_err(|e| runtime(anyhow!(e)))?;
     let text = fitted_rig(&rig_text, &base, &fitted_cfg, &keys, &parameters, &sessions)?;
@@ -665,6 +726,9 @@ pub fn run(a: ModelArgs) -> CmdResult {
         parameters,
         residual_rms_before: before,
         residual_rms_after: after,
+        frf_misfit_before: frf_before,
+        frf_misfit_after: frf_after,
+        sweeps,
         unexplained: residuals_after
             .iter()
             .filter(|r| r.unexplained())
@@ -699,13 +763,28 @@ pub fn run(a: ModelArgs) -> CmdResult {
                 }
             );
         }
-        println!("first-harmonic residual RMS per channel (before -> after):");
+        if !out.residual_rms_before.is_empty() {
+            println!("first-harmonic residual RMS per channel (before -> after):");
+        }
         for (k, v) in &out.residual_rms_before {
             println!(
                 "  {k:<28} {:.4e} -> {:.4e}",
                 v.as_f64().unwrap_or(f64::NAN),
                 out.residual_rms_after[k].as_f64().unwrap_or(f64::NAN)
             );
+        }
+        if out.sweeps > 0 {
+            println!(
+                "sweep frequency-response misfit per channel, relative (before -> after), {} sweep(s):",
+                out.sweeps
+            );
+            for (k, v) in &out.frf_misfit_before {
+                println!(
+                    "  {k:<28} {:.4} -> {:.4}",
+                    v.as_f64().unwrap_or(f64::NAN),
+                    out.frf_misfit_after[k].as_f64().unwrap_or(f64::NAN)
+                );
+            }
         }
         if out.unexplained.is_empty() {
             let worst = out.residuals_after.first();

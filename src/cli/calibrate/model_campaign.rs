@@ -110,7 +110,7 @@ pub fn run(a: &ModelArgs, keys: &[String]) -> CmdResult {
     for &i in &mine {
         let session = table.sessions[i].clone();
         let fitted = read_session(&paths[i], 0, ratio)
-            .and_then(|sd| fit(&base, keys, std::slice::from_ref(&sd), ratio));
+            .and_then(|sd| fit(&base, keys, std::slice::from_ref(&sd), ratio, a.sweeps));
         match fitted {
             Ok(f) => {
                 eprintln!(
