@@ -293,17 +293,7 @@ fn a_session_without_probe_dwells_is_bad_input() {
 #[test]
 fn model_updating_recovers_the_truth_stiffness_and_damping_from_the_ten_minute_plan() {
     let dir = scratch("calibrate-model");
-    let text = std::fs::read_to_string("rig-config/duke-hale.toml").expect("rig");
-    // A truth 8 % softer in torsion and 20 % more damped than the file, without the bi-beam
-    // mode (no parameter of the model could absorb it).
-    let truth_rig = dir.join("rig-truth.toml");
-    std::fs::write(
-        &truth_rig,
-        text.replace("gj_scale = 0.97", "gj_scale = 0.92")
-            .replace("damping_scale = 1.0", "damping_scale = 1.2")
-            .replace("second_bibeam_mode = true", "second_bibeam_mode = false"),
-    )
-    .expect("rig");
+    let truth_rig = softer_damped_truth(&dir);
     let session = dir.join("ten.mcap");
     ok(&gustrig(&[
         "run",
@@ -415,15 +405,7 @@ fn model_updating_recovers_the_truth_stiffness_and_damping_from_the_ten_minute_p
 #[test]
 fn sweeps_alone_update_the_model_with_their_frequency_response() {
     let dir = scratch("calibrate-sweeps");
-    let text = std::fs::read_to_string("rig-config/duke-hale.toml").expect("rig");
-    let truth_rig = dir.join("rig-truth.toml");
-    std::fs::write(
-        &truth_rig,
-        text.replace("gj_scale = 0.97", "gj_scale = 0.92")
-            .replace("damping_scale = 1.0", "damping_scale = 1.2")
-            .replace("second_bibeam_mode = true", "second_bibeam_mode = false"),
-    )
-    .expect("rig");
+    let truth_rig = softer_damped_truth(&dir);
     let plan = dir.join("sweeps.toml");
     std::fs::write(
         &plan,
@@ -776,6 +758,21 @@ record_s = 2.0
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not a directory"));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A truth 8 % softer in torsion and 20 % more damped than the file, without the bi-beam mode
+/// (no parameter of the model could absorb it).
+fn softer_damped_truth(dir: &std::path::Path) -> std::path::PathBuf {
+    let text = std::fs::read_to_string("rig-config/duke-hale.toml").expect("rig");
+    let truth_rig = dir.join("rig-truth.toml");
+    std::fs::write(
+        &truth_rig,
+        text.replace("gj_scale = 0.97", "gj_scale = 0.92")
+            .replace("damping_scale = 1.0", "damping_scale = 1.2")
+            .replace("second_bibeam_mode = true", "second_bibeam_mode = false"),
+    )
+    .expect("rig");
+    truth_rig
 }
 
 fn refs(v: &[String]) -> Vec<&str> {

@@ -278,6 +278,26 @@ pub(super) fn rig_at(
     Ok(cfg)
 }
 
+/// Each session's rig at `x` and its predictor. Building a predictor (modes, static
+/// equilibria) costs far more than a point's ticks: one per session, cloned fresh per point.
+pub(super) fn predictors(
+    base: &RigConfig,
+    keys: &[String],
+    x: &[f64],
+    sessions: &[SessionData],
+) -> Result<(Vec<RigConfig>, Vec<gustrig_control::predictor::Predictor>), String> {
+    let cfgs: Vec<RigConfig> = sessions
+        .iter()
+        .map(|sd| rig_at(base, keys, x, &sd.support))
+        .collect::<Result<_, _>>()?;
+    let fresh = sessions
+        .iter()
+        .zip(&cfgs)
+        .map(|(sd, cfg)| gustrig_session::predictor_for(cfg, &sd.plan).map_err(|e| e.to_string()))
+        .collect::<Result<_, _>>()?;
+    Ok((cfgs, fresh))
+}
+
 /// Predicted lines of every dwell at `x`, the dwells in parallel (each its own predictor),
 /// seen through each channel's anti-alias filter as the DAQ measures them.
 fn predict(
@@ -288,17 +308,7 @@ fn predict(
     dwells: &[&Dwell],
     ratio: f64,
 ) -> Result<Vec<[[f64; 4]; N]>, String> {
-    let cfgs: Vec<RigConfig> = sessions
-        .iter()
-        .map(|sd| rig_at(base, keys, x, &sd.support))
-        .collect::<Result<_, _>>()?;
-    // Building a predictor (modes, static equilibria) costs far more than a dwell's ticks:
-    // one per session, cloned fresh for each dwell.
-    let fresh: Vec<gustrig_control::predictor::Predictor> = sessions
-        .iter()
-        .zip(&cfgs)
-        .map(|(sd, cfg)| gustrig_session::predictor_for(cfg, &sd.plan).map_err(|e| e.to_string()))
-        .collect::<Result<_, _>>()?;
+    let (cfgs, fresh) = predictors(base, keys, x, sessions)?;
     dwells
         .par_iter()
         .map(|d| {

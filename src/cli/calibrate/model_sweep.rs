@@ -12,7 +12,7 @@ use gustrig_control::plan::{Excitation, TestPlan};
 use nalgebra::Complex;
 use rayon::prelude::*;
 
-use super::model::{LEAD_TICKS, N, SessionData, anti_alias_hz, rig_at};
+use super::model::{LEAD_TICKS, N, SessionData, anti_alias_hz, predictors};
 
 /// The sample rate of the records (the loop's).
 const SAMPLE_RATE_HZ: f64 = 256.0;
@@ -96,15 +96,7 @@ pub(super) fn predict_sweeps(
     if sweeps.is_empty() {
         return Ok(Vec::new());
     }
-    let cfgs: Vec<RigConfig> = sessions
-        .iter()
-        .map(|sd| rig_at(base, keys, x, &sd.support))
-        .collect::<Result<_, _>>()?;
-    let fresh: Vec<gustrig_control::predictor::Predictor> = sessions
-        .iter()
-        .zip(&cfgs)
-        .map(|(sd, cfg)| gustrig_session::predictor_for(cfg, &sd.plan).map_err(|e| e.to_string()))
-        .collect::<Result<_, _>>()?;
+    let (cfgs, fresh) = predictors(base, keys, x, sessions)?;
     sweeps
         .par_iter()
         .map(|w| {

@@ -206,9 +206,33 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
             }
         };
         let y_fmt: &dyn Fn(&f64) -> String = if panel.log_y { &log_fmt } else { &lin_fmt };
+        // A zero has no place on a log axis (a static point's predicted RMS is 0): it is drawn
+        // as an open triangle on the axis floor, and the axis says so, instead of vanishing.
+        let zeros: Vec<Vec<f64>> = panel
+            .series
+            .iter()
+            .map(|s| {
+                if !panel.log_y {
+                    return Vec::new();
+                }
+                s.x.iter()
+                    .zip(&s.y)
+                    .filter(|(x, y)| x.is_finite() && **y <= 0.0)
+                    .map(|(x, _)| *x)
+                    .collect()
+            })
+            .collect();
+        let x_desc = if zeros.iter().any(|z| !z.is_empty()) {
+            format!(
+                "{} (open triangle on the floor: 0, off a log axis)",
+                panel.x_label
+            )
+        } else {
+            panel.x_label.clone()
+        };
         chart
             .configure_mesh()
-            .x_desc(panel.x_label.as_str())
+            .x_desc(x_desc.as_str())
             .y_desc(panel.y_label.as_str())
             .y_label_formatter(y_fmt)
             .x_label_formatter(&x_fmt)
@@ -232,6 +256,15 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
                     .draw_series(p.iter().map(|&q| Circle::new(q, 4, c.filled())))
                     .map_err(e)?;
             }
+        }
+        for (s, z) in panel.series.iter().zip(&zeros) {
+            let c = COLOURS[s.colour % COLOURS.len()];
+            chart
+                .draw_series(
+                    z.iter()
+                        .map(|&x| TriangleMarker::new((x, y0), 6, c.stroke_width(2))),
+                )
+                .map_err(e)?;
         }
         // The legend in its own column, outside the plot.
         let (w, _) = area.dim_in_pixel();
@@ -370,6 +403,45 @@ mod tests {
             .collect();
         assert_eq!(cx.iter().filter(|x| **x < plot_right).count(), 10);
         assert_eq!(cx.iter().filter(|x| **x > plot_right).count(), 2);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_zero_on_a_log_axis_is_drawn_on_the_floor_and_named() {
+        let dir = std::env::temp_dir().join(format!("gustrig-fig0-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let fig = Figure {
+            stem: "z".into(),
+            title: "zeros".into(),
+            panels: vec![Panel {
+                title: "tip RMS".into(),
+                x_label: "point".into(),
+                y_label: "RMS [m/s²]".into(),
+                log_y: true,
+                x_categories: Vec::new(),
+                series: vec![Series {
+                    name: "theory".into(),
+                    x: vec![0.0, 1.0, 2.0],
+                    y: vec![0.0, 0.5, 3.0],
+                    style: Style::Markers,
+                    colour: 1,
+                }],
+            }],
+        };
+        fig.render(&dir).expect("render");
+        let svg = std::fs::read_to_string(dir.join("z.svg")).expect("svg");
+        let t = texts(&svg);
+        assert!(
+            t.iter()
+                .any(|(_, b)| b.contains("open triangle on the floor: 0")),
+            "{t:?}"
+        );
+        // Two drawable points as circles (and one in the legend), the zero as a triangle.
+        assert_eq!(svg.matches("<circle").count(), 3, "{svg}");
+        assert!(
+            svg.contains("<polygon") || svg.contains("<polyline"),
+            "{svg}"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -454,12 +454,52 @@ fn time_history(s: &Session, pt: &Point) -> Built {
         panels,
     };
     let csv = wide_csv(&figure, "time_s");
+    // A 4 s record of a 25 Hz dwell is 100 cycles: drawn whole, a solid band. The last few
+    // cycles show amplitude, phase and the second harmonic as the paper's figures do.
+    let f = pt.result.gust_frequency_hz;
+    let record_s = w.measured.first().map_or(0.0, |m| m.len() as f64 / fs);
+    let (figure, caption) =
+        if pt.kind == Kind::Harmonic && f > 0.0 && record_s * f > 2.0 * SHOWN_CYCLES {
+            let span = SHOWN_CYCLES / f;
+            (
+                last_seconds(&figure, span, record_s),
+                format!(
+                    "time history, theory and test, the last {SHOWN_CYCLES:.0} cycles of the \
+                 {record_s:.2} s record window (the CSV has all of it; paper Figs. 9, 11, 14)"
+                ),
+            )
+        } else {
+            (
+                figure,
+                "time history of the record window, theory and test (paper Figs. 9, 11, 14)".into(),
+            )
+        };
     Built {
         figure,
         csv,
-        caption: "time history of the record window, theory and test (paper Figs. 9, 11, 14)"
-            .into(),
+        caption,
     }
+}
+
+/// Cycles of a harmonic dwell a time history shows.
+const SHOWN_CYCLES: f64 = 6.0;
+
+/// The figure cut to its last `span_s` seconds; the CSV keeps the whole record.
+fn last_seconds(fig: &Figure, span_s: f64, record_s: f64) -> Figure {
+    let mut f = fig.clone();
+    for p in &mut f.panels {
+        for s in &mut p.series {
+            let end = s.x.last().copied().unwrap_or(0.0);
+            let from = s.x.iter().position(|x| *x >= end - span_s).unwrap_or(0);
+            s.x.drain(..from);
+            s.y.drain(..from.min(s.y.len()));
+        }
+        p.x_label = format!(
+            "{} (last {span_s:.3} s of {record_s:.2} s; the CSV has all)",
+            p.x_label
+        );
+    }
+    f
 }
 
 fn spectrum(s: &Session, pt: &Point) -> Built {
@@ -529,5 +569,42 @@ fn psd(s: &Session, pt: &Point) -> Built {
         caption: format!(
             "sweep PSD averaged over {segments} sweep periods, theory and test (paper Figs. 19-25)"
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_time_history_is_cut_to_its_last_cycles_and_says_so() {
+        let t: Vec<f64> = (0..1024).map(|k| k as f64 / 256.0).collect();
+        let fig = Figure {
+            stem: "t".into(),
+            title: "t".into(),
+            panels: vec![Panel {
+                title: "p".into(),
+                x_label: "time in record window [s]".into(),
+                y_label: "[m]".into(),
+                log_y: false,
+                x_categories: Vec::new(),
+                series: vec![Series {
+                    name: "test".into(),
+                    x: t.clone(),
+                    y: t.iter()
+                        .map(|x| (2.0 * std::f64::consts::PI * 25.0 * x).sin())
+                        .collect(),
+                    style: Style::Line,
+                    colour: 0,
+                }],
+            }],
+        };
+        // Six cycles of 25 Hz: 0.24 s of the 4 s, 62 samples at 256 Hz.
+        let cut = last_seconds(&fig, 6.0 / 25.0, 4.0);
+        let s = &cut.panels[0].series[0];
+        assert_eq!(s.x.len(), s.y.len());
+        assert_eq!(s.x.len(), 62);
+        assert!((s.x[s.x.len() - 1] - t[1023]).abs() < 1e-12);
+        assert!(cut.panels[0].x_label.contains("last 0.240 s of 4.00 s"));
     }
 }
