@@ -320,38 +320,17 @@ fn model_updating_recovers_the_truth_stiffness_and_damping_from_the_ten_minute_p
         "--json",
     ])))
     .expect("JSON");
-    let param = |k: &str| {
-        j["parameters"]
-            .as_array()
-            .expect("parameters")
-            .iter()
-            .find(|p| p["key"] == k)
-            .cloned()
-            .unwrap_or_else(|| panic!("{k} in {j}"))
-    };
     // The gust scale comes out within 1 % (0.7 % high: EXPERIMENTS.md); it was 3.3 % high
     // while the predictor fed the model a chord between 256 Hz gust samples.
-    let truth = [
-        ("wing.gj_n_m2", 1.178 * 0.92, 0.01),
-        ("wing.damping_ratio_flap", 0.02 * 1.2, 0.10),
-        ("wing.damping_ratio_torsion", 0.031 * 1.2, 0.10),
-        ("gust.amplitude_scale", 1.0, 0.01),
-    ];
-    for (k, want, tol) in truth {
-        let p = param(k);
-        let got = p["fitted"].as_f64().expect("fitted");
-        assert!(
-            (got / want - 1.0).abs() < tol,
-            "{k}: fitted {got} vs truth {want} (tolerance {tol}): {p}"
-        );
-        assert!(
-            p["sigma"]
-                .as_f64()
-                .is_some_and(|s| s > 0.0 && s.is_finite()),
-            "{p}"
-        );
-        assert_eq!(p["determined"], true, "{p}");
-    }
+    assert_fitted(
+        &j,
+        &[
+            ("wing.gj_n_m2", 1.178 * 0.92, 0.01),
+            ("wing.damping_ratio_flap", 0.02 * 1.2, 0.10),
+            ("wing.damping_ratio_torsion", 0.031 * 1.2, 0.10),
+            ("gust.amplitude_scale", 1.0, 0.01),
+        ],
+    );
     // The update removes most of the first-harmonic residual on every flap channel.
     for ch in [
         "midspan_flap_accel_mps2",
@@ -449,26 +428,15 @@ fn sweeps_alone_update_the_model_with_their_frequency_response() {
     let j: Value = serde_json::from_str(&ok(&fit(&["--sweeps"]))).expect("JSON");
     assert_eq!(j["sweeps"], 1, "{j}");
     assert_eq!(j["dwells"], 0, "{j}");
-    for (k, want, tol) in [
-        ("wing.gj_n_m2", 1.178 * 0.92, 0.01),
-        ("wing.damping_ratio_flap", 0.02 * 1.2, 0.10),
-        ("wing.damping_ratio_torsion", 0.031 * 1.2, 0.10),
-        ("gust.amplitude_scale", 1.0, 0.02),
-    ] {
-        let p = j["parameters"]
-            .as_array()
-            .expect("parameters")
-            .iter()
-            .find(|p| p["key"] == k)
-            .cloned()
-            .expect("parameter");
-        let got = p["fitted"].as_f64().expect("fitted");
-        assert!(
-            (got / want - 1.0).abs() < tol,
-            "{k}: fitted {got} vs truth {want}: {p}"
-        );
-        assert_eq!(p["determined"], true, "{p}");
-    }
+    assert_fitted(
+        &j,
+        &[
+            ("wing.gj_n_m2", 1.178 * 0.92, 0.01),
+            ("wing.damping_ratio_flap", 0.02 * 1.2, 0.10),
+            ("wing.damping_ratio_torsion", 0.031 * 1.2, 0.10),
+            ("gust.amplitude_scale", 1.0, 0.02),
+        ],
+    );
     for ch in [
         "midspan_flap_accel_mps2",
         "tip_flap_accel_mps2",
@@ -758,6 +726,32 @@ record_s = 2.0
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("not a directory"));
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Each parameter of a `calibrate model --json` result within `tol` (relative) of the truth,
+/// with a positive finite σ, and determined by the data.
+fn assert_fitted(j: &Value, truth: &[(&str, f64, f64)]) {
+    for &(k, want, tol) in truth {
+        let p = j["parameters"]
+            .as_array()
+            .expect("parameters")
+            .iter()
+            .find(|p| p["key"] == k)
+            .cloned()
+            .unwrap_or_else(|| panic!("{k} in {j}"));
+        let got = p["fitted"].as_f64().expect("fitted");
+        assert!(
+            (got / want - 1.0).abs() < tol,
+            "{k}: fitted {got} vs truth {want} (tolerance {tol}): {p}"
+        );
+        assert!(
+            p["sigma"]
+                .as_f64()
+                .is_some_and(|s| s > 0.0 && s.is_finite()),
+            "{p}"
+        );
+        assert_eq!(p["determined"], true, "{p}");
+    }
 }
 
 /// A truth 8 % softer in torsion and 20 % more damped than the file, without the bi-beam mode

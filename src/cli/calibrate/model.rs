@@ -157,6 +157,16 @@ fn lines(values: &mut dyn Iterator<Item = (f64, [f64; N])>) -> Option<([[f64; 4]
     Some((out, sigma))
 }
 
+/// The ticks segment `i` recorded, in order.
+pub(super) fn record_ticks(records: &[TickRecord], i: usize) -> Vec<usize> {
+    records
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.recording && r.segment as usize == i)
+        .map(|(k, _)| k)
+        .collect()
+}
+
 /// Rig time the predictor runs before a dwell's record, for its start from the static
 /// equilibrium to settle (the record itself then averages whole cycles).
 pub(super) const LEAD_TICKS: usize = 3 * 256;
@@ -190,12 +200,7 @@ pub(super) fn read_session(
         let Excitation::Harmonic { frequency_hz } = seg.excitation else {
             continue;
         };
-        let ticks: Vec<usize> = records
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| r.recording && r.segment as usize == i)
-            .map(|(k, _)| k)
-            .collect();
+        let ticks = record_ticks(&records, i);
         let vals = ticks.iter().map(|&k| {
             let r = &records[k];
             let mut v = [0.0; N];

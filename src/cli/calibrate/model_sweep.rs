@@ -12,7 +12,7 @@ use gustrig_control::plan::{Excitation, TestPlan};
 use nalgebra::Complex;
 use rayon::prelude::*;
 
-use super::model::{LEAD_TICKS, N, SessionData, anti_alias_hz, predictors};
+use super::model::{LEAD_TICKS, N, SessionData, anti_alias_hz, predictors, record_ticks};
 
 /// The sample rate of the records (the loop's).
 const SAMPLE_RATE_HZ: f64 = 256.0;
@@ -59,12 +59,7 @@ pub(super) fn sweeps_of(plan: &TestPlan, records: &[TickRecord], session: usize)
         if seg.clearance.is_some() {
             continue;
         }
-        let ticks: Vec<usize> = records
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| r.recording && r.segment as usize == i)
-            .map(|(k, _)| k)
-            .collect();
+        let ticks = record_ticks(records, i);
         let period_samples = (period_s * SAMPLE_RATE_HZ).round() as usize;
         if period_samples == 0 || ticks.len() < 2 * period_samples {
             continue;

@@ -131,14 +131,21 @@ fn tick_label_plain(f: f64) -> String {
     s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
-fn point_rms(s: &Session) -> Built {
+/// The points in plan order, their x positions and their labels: the categorical axis of the
+/// per-point figures.
+fn point_axis(s: &Session) -> (Vec<&Point>, Vec<f64>, Vec<String>) {
     let pts: Vec<&Point> = s.points.iter().collect();
-    let x: Vec<f64> = (0..pts.len()).map(|i| i as f64).collect();
-    let categories: Vec<String> = pts
+    let x = (0..pts.len()).map(|i| i as f64).collect();
+    let categories = pts
         .iter()
         .enumerate()
         .map(|(i, p)| point_category(i, p))
         .collect();
+    (pts, x, categories)
+}
+
+fn point_rms(s: &Session) -> Built {
+    let (pts, x, categories) = point_axis(s);
     let panels = (0..N)
         .map(|i| {
             let name = channel_name(s, i);
@@ -194,13 +201,7 @@ pub fn ratio_outside(r: f64) -> bool {
 /// the points outside it in their own series, so a reader sees at once where the model and
 /// the wing part. A point whose prediction is zero (a static point's RMS) has no ratio.
 fn point_ratio(s: &Session) -> Built {
-    let pts: Vec<&Point> = s.points.iter().collect();
-    let x: Vec<f64> = (0..pts.len()).map(|i| i as f64).collect();
-    let categories: Vec<String> = pts
-        .iter()
-        .enumerate()
-        .map(|(i, p)| point_category(i, p))
-        .collect();
+    let (pts, x, categories) = point_axis(s);
     let edge = |v: f64| Series {
         name: if v > 1.0 {
             format!("+{:.0} %", RATIO_TOLERANCE * 100.0)
