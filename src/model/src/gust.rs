@@ -120,6 +120,10 @@ fn interp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
     ys[ys.len() - 1]
 }
 
+/// How close to the newest sample a time counts as that sample, s: far below any sample
+/// spacing, far above the rounding of a session's times.
+const AT_SAMPLE_S: f64 = 1e-9;
+
 /// A time series pushed sample by sample (the live rig feeds this). Fixed capacity, allocated
 /// once, so pushing and reading never allocate.
 #[derive(Debug, Clone)]
@@ -177,24 +181,38 @@ impl SampledGust {
         (self.len > 0).then(|| self.at(self.len - 1))
     }
 
-    /// Linear interpolation; holds the end values outside the stored window.
-    pub fn eval(&self, t: f64) -> (f64, f64) {
+    /// Linear interpolation; holds the end values outside the stored window. The rate is the
+    /// slope of the segment the time lies on; at a sample, of the segment on `side` of it:
+    /// an integration step between two samples must see one segment at all its stages, its
+    /// first stage the segment starting there and its last the segment ending there, so
+    /// that the step is the same whether later samples are already in (the predictor feeds
+    /// a tick's samples ahead) or not (the truth plant feeds one per step). A time at the
+    /// newest sample has no segment after it and takes the one before, not the hold's zero:
+    /// a zero there dropped a sixth of the gust-rate forces of every truth-plant step
+    /// (EXPERIMENTS.md, numerics revision 3). "At a sample" allows `AT_SAMPLE_S` of rounding:
+    /// a step's time (steps × dt) and a sample's stamp may differ by an ulp.
+    pub fn eval_side(&self, t: f64, side: Side) -> (f64, f64) {
         if self.len == 0 {
             return (0.0, 0.0);
         }
         let (t0, a0) = self.at(0);
-        if self.len == 1 || t <= t0 {
+        if self.len == 1 || t < t0 - AT_SAMPLE_S {
             return (a0, 0.0);
         }
         let (tn, an) = self.at(self.len - 1);
-        if t >= tn {
+        if t > tn + AT_SAMPLE_S {
             return (an, 0.0);
         }
-        // Binary search over the logical order.
+        // lo: the last sample at or before t, within the allowance and taken as the segment's
+        // end when approached from the left; never the newest (the segment before it applies).
+        let probe = match side {
+            Side::Right => t + AT_SAMPLE_S,
+            Side::Left => t - AT_SAMPLE_S,
+        };
         let (mut lo, mut hi) = (0, self.len - 1);
         while hi - lo > 1 {
             let mid = (lo + hi) / 2;
-            if self.at(mid).0 <= t {
+            if self.at(mid).0 <= probe {
                 lo = mid;
             } else {
                 hi = mid;
@@ -205,6 +223,20 @@ impl SampledGust {
         let rate = (ab - aa) / (tb - ta);
         (aa + rate * (t - ta), rate)
     }
+
+    /// `eval_side` from the right: a time at a sample starts the segment after it.
+    pub fn eval(&self, t: f64) -> (f64, f64) {
+        self.eval_side(t, Side::Right)
+    }
+}
+
+/// Which segment of a piecewise signal a time at one of its samples belongs to: `Left`, the
+/// one ending there (the last stage of a step, and sensor readings after it); `Right`, the one
+/// starting there (a step's first stage). Only sampled signals have such points.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    Left,
+    Right,
 }
 
 /// The time signal alpha_G0(t).
@@ -288,6 +320,11 @@ impl GustSignal {
 
     /// (angle rad, rate rad/s) at time t.
     pub fn eval(&self, t: f64) -> (f64, f64) {
+        self.eval_side(t, Side::Right)
+    }
+
+    /// As `eval`, a time at a sample of a sampled signal taken from `side`.
+    pub fn eval_side(&self, t: f64, side: Side) -> (f64, f64) {
         match self {
             GustSignal::None => (0.0, 0.0),
             GustSignal::Harmonic {
@@ -331,7 +368,7 @@ impl GustSignal {
                     denv * phase.sin() + env * dphase * phase.cos(),
                 )
             }
-            GustSignal::Sampled(s) => s.eval(t),
+            GustSignal::Sampled(s) => s.eval_side(t, side),
         }
     }
 }
@@ -428,6 +465,10 @@ impl GustInput {
     pub fn eval(&self, t: f64) -> (f64, f64) {
         self.signal.eval(t - self.convection_delay_s)
     }
+
+    pub fn eval_side(&self, t: f64, side: Side) -> (f64, f64) {
+        self.signal.eval_side(t - self.convection_delay_s, side)
+    }
 }
 
 #[cfg(test)]
@@ -489,6 +530,35 @@ mod tests {
         assert!((a - 3.5).abs() < 1e-12 && (r - 10.0).abs() < 1e-9);
         assert!(s.push(0.2, 0.0).is_err());
         assert!(s.push(f64::NAN, 0.0).is_err());
+    }
+
+    /// A step between two samples must see that segment's slope at both ends: at the newest
+    /// sample (the step's last stage, and where sensors are read) the last segment's, not
+    /// zero; a time an ulp off a sample must not take the neighbouring segment.
+    #[test]
+    fn sampled_gust_rate_is_the_segment_of_the_step_at_both_ends() {
+        let mut s = SampledGust::with_capacity(8);
+        let h = 1.0 / 2048.0;
+        // Slopes 1, 3, 5, ... per segment: a wrong segment is off by 2/h.
+        let mut a = 0.0;
+        for i in 0..5 {
+            s.push(i as f64 * h, a).expect("push");
+            a += (2 * i + 1) as f64 * h;
+        }
+        let tn = 4.0 * h;
+        assert_eq!(s.eval(tn), (s.last().expect("last").1, 7.0));
+        let ulp = |t: f64| f64::from_bits(t.to_bits() + 1) - t;
+        for (i, slope) in [(1, 3.0), (2, 5.0), (3, 7.0)] {
+            let t = i as f64 * h;
+            for tt in [t - ulp(t), t, t + ulp(t)] {
+                let (_, r) = s.eval(tt);
+                assert!((r - slope).abs() < 1e-6, "t {tt}: rate {r}, want {slope}");
+            }
+        }
+        assert!((s.eval(tn - ulp(tn)).1 - 7.0).abs() < 1e-6);
+        // Beyond the data, by more than rounding: held.
+        assert_eq!(s.eval(tn + 1e-6).1, 0.0);
+        assert_eq!(s.eval(-1e-6).1, 0.0);
     }
 
     #[test]

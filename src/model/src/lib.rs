@@ -27,7 +27,7 @@ pub mod system;
 
 pub use bibeam::{Bibeam, BibeamMode};
 pub use error::ModelError;
-pub use gust::{GustCalibration, GustInput, GustSignal, SampledGust, SpanDistribution};
+pub use gust::{GustCalibration, GustInput, GustSignal, SampledGust, Side, SpanDistribution};
 pub use linear::{FlutterResult, NaturalMode, flutter_sweep, natural_modes};
 pub use modes::ModeKind;
 pub use numerics::{NUMERICS_REVISION, numerics_identity};

@@ -6,8 +6,10 @@
 /// model (`gustrig-rig`'s `predictor.rs`). Replays of sessions written under another revision
 /// compare predictions by size of difference instead of bits. (Revision 1 is the
 /// structure-of-arrays right-hand side; 2, the predictor feeding the gust at the model's step
-/// from the cylinder's phase instead of a chord between 256 Hz samples.)
-pub const NUMERICS_REVISION: u32 = 2;
+/// from the cylinder's phase instead of a chord between 256 Hz samples; 3, a sampled gust's
+/// rate at a step's ends taken from the step's own segment, and the virtual DAQ's filter
+/// stepped exactly.)
+pub const NUMERICS_REVISION: u32 = 3;
 
 /// The revision and the target: the same source may round differently on another
 /// architecture or with another libm.

@@ -10,7 +10,7 @@ mod rhs;
 use rhs::{Scratch, rhs};
 
 use crate::error::ModelError;
-use crate::gust::GustInput;
+use crate::gust::{GustInput, Side};
 use crate::modes::ModeKind;
 use crate::params::ModelParams;
 use crate::structure::{Structure, normal_modes};
@@ -283,7 +283,7 @@ impl Model {
         } = self;
         let mut k = std::mem::take(&mut scratch.k);
         let mut xt = std::mem::take(&mut scratch.xt);
-        let eval = |t: f64, x: &[f64], dx: &mut [f64], scratch: &mut Scratch| {
+        let eval = |t: (f64, Side), x: &[f64], dx: &mut [f64], scratch: &mut Scratch| {
             rhs(core, params, gust, flow, t, x, dx, scratch)
         };
         let stage = |xt: &mut [f64], x: &[f64], k: &[f64], a: f64| {
@@ -293,15 +293,15 @@ impl Model {
         };
         let [k0, k1, k2, k3] = &mut k;
         if !scratch.k0_current {
-            eval(t, x, k0, scratch);
+            eval((t, Side::Right), x, k0, scratch);
         }
         scratch.k0_current = false;
         stage(&mut xt, x, k0, 0.5 * h);
-        eval(t + 0.5 * h, &xt, k1, scratch);
+        eval((t + 0.5 * h, Side::Right), &xt, k1, scratch);
         stage(&mut xt, x, k1, 0.5 * h);
-        eval(t + 0.5 * h, &xt, k2, scratch);
+        eval((t + 0.5 * h, Side::Right), &xt, k2, scratch);
         stage(&mut xt, x, k2, h);
-        eval(t + h, &xt, k3, scratch);
+        eval((t + h, Side::Left), &xt, k3, scratch);
         let w = h / 6.0;
         for ((((xi, a), b), c), d) in x.iter_mut().zip(&*k0).zip(&*k1).zip(&*k2).zip(&*k3) {
             *xi += w * (a + 2.0 * (b + c) + d);
@@ -388,7 +388,16 @@ impl Model {
             time_s,
             ..
         } = self;
-        rhs(core, params, gust, flow, *time_s, x, dx, scratch);
+        rhs(
+            core,
+            params,
+            gust,
+            flow,
+            (*time_s, Side::Left),
+            x,
+            dx,
+            scratch,
+        );
     }
 
     /// Right-hand side at an arbitrary state and time (statics and linearisation).
@@ -401,7 +410,7 @@ impl Model {
             params,
             ..
         } = self;
-        rhs(core, params, gust, flow, t, x, dx, scratch);
+        rhs(core, params, gust, flow, (t, Side::Left), x, dx, scratch);
     }
 
     /// Sensor readings at the current state. Accelerations need one right-hand-side
@@ -410,8 +419,11 @@ impl Model {
         let mut k0 = std::mem::take(&mut self.scratch.k[0]);
         self.derivative(&mut k0);
         self.scratch.k[0] = k0;
-        // The next step's first stage is this same evaluation: let it reuse k0.
-        self.scratch.k0_current = true;
+        // The next step's first stage is this same evaluation, unless the state's time is a
+        // sample of a sampled gust with another segment after it (first stages look right).
+        let t = self.time_s;
+        self.scratch.k0_current =
+            self.gust.eval_side(t, Side::Left) == self.gust.eval_side(t, Side::Right);
         let c = &self.core;
         let q = &self.x[..c.n];
         let qdd = &self.scratch.qddot;

@@ -1,6 +1,6 @@
 //! The DAQ node (README "DAQ node (0x10)"): six channels sampled at SYNC
 //! reception through the transducer chain
-//! truth → anti-alias low-pass (at the plant rate) → calibration → noise →
+//! truth → analogue anti-alias low-pass (stepped exactly per plant step) → calibration → noise →
 //! amplifier full scale → ADC counts (the frame scaling).
 
 use gustrig_config::{RigConfig, SensorChannel, SensorKind};

@@ -7,7 +7,7 @@
 
 use super::{AERO_STATES, Core, Flow, MIN_AIRSPEED_MPS};
 use crate::aero::{Polar, stall_coefficients};
-use crate::gust::GustInput;
+use crate::gust::{GustInput, Side};
 use crate::params::ModelParams;
 
 /// Work arrays of one right-hand-side evaluation, one row of Na entries per quantity, in one
@@ -97,8 +97,8 @@ pub(super) struct Scratch {
     pub(super) nl: Vec<f64>,
     pub(super) qddot: Vec<f64>,
     pub(super) strips: StripWork,
-    /// (t, alpha_G0, rate) of the last gust evaluation.
-    pub(super) gust_cache: (f64, f64, f64),
+    /// (t, side, alpha_G0, rate) of the last gust evaluation.
+    pub(super) gust_cache: (f64, Side, f64, f64),
     /// k[0] holds f(t, x) for the current state (set by `outputs`, cleared by any change).
     pub(super) k0_current: bool,
 }
@@ -113,7 +113,7 @@ impl Scratch {
             nl: vec![0.0; n],
             qddot: vec![0.0; n],
             strips: StripWork::new(na),
-            gust_cache: (f64::NAN, 0.0, 0.0),
+            gust_cache: (f64::NAN, Side::Right, 0.0, 0.0),
             k0_current: false,
         }
     }
@@ -193,7 +193,7 @@ pub(super) fn rhs(
     p: &ModelParams,
     gust: &GustInput,
     flow: &Flow,
-    t: f64,
+    t: (f64, Side),
     x: &[f64],
     dx: &mut [f64],
     scratch: &mut Scratch,
@@ -213,7 +213,7 @@ fn rhs_sized<const N: usize, const NA: usize>(
     p: &ModelParams,
     gust: &GustInput,
     flow: &Flow,
-    t: f64,
+    (t, side): (f64, Side),
     x: &[f64],
     dx: &mut [f64],
     scratch: &mut Scratch,
@@ -231,11 +231,11 @@ fn rhs_sized<const N: usize, const NA: usize>(
     let mut any_stall = false;
     if aero_active {
         // RK4 evaluates the two midpoint stages at the same time: reuse the gust there.
-        let (ag0, ag0_rate) = if scratch.gust_cache.0 == t {
-            (scratch.gust_cache.1, scratch.gust_cache.2)
+        let (ag0, ag0_rate) = if scratch.gust_cache.0 == t && scratch.gust_cache.1 == side {
+            (scratch.gust_cache.2, scratch.gust_cache.3)
         } else {
-            let (a, r) = gust.eval(t);
-            scratch.gust_cache = (t, a, r);
+            let (a, r) = gust.eval_side(t, side);
+            scratch.gust_cache = (t, side, a, r);
             (a, r)
         };
         any_stall = strip_loads::<N, NA>(
@@ -541,8 +541,26 @@ mod tests {
                 scratch,
                 ..
             } = &mut m;
-            rhs_sized::<6, 10>(core, params, gust, &flow, 0.013, &x, &mut a, scratch);
-            rhs_sized::<0, 0>(core, params, gust, &flow, 0.013, &x, &mut b, scratch);
+            rhs_sized::<6, 10>(
+                core,
+                params,
+                gust,
+                &flow,
+                (0.013, Side::Right),
+                &x,
+                &mut a,
+                scratch,
+            );
+            rhs_sized::<0, 0>(
+                core,
+                params,
+                gust,
+                &flow,
+                (0.013, Side::Right),
+                &x,
+                &mut b,
+                scratch,
+            );
             let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&a), bits(&b), "theta0 = {theta0_rad}");
             assert!(a.iter().all(|v| v.is_finite()));
