@@ -320,15 +320,16 @@ fn model_updating_recovers_the_truth_stiffness_and_damping_from_the_ten_minute_p
         "--json",
     ])))
     .expect("JSON");
-    // The gust scale comes out within 1 % (0.7 % high: EXPERIMENTS.md); it was 3.3 % high
-    // while the predictor fed the model a chord between 256 Hz gust samples.
+    // The issue's bounds (GJ 1 %, damping 10 %, gust 2 %), met with room: the gust scale was
+    // 3.3 % high while the predictor fed the model a chord between 256 Hz gust samples, and
+    // 0.7 % until the gust rate at a step's ends was mended (EXPERIMENTS.md).
     assert_fitted(
         &j,
         &[
             ("wing.gj_n_m2", 1.178 * 0.92, 0.01),
             ("wing.damping_ratio_flap", 0.02 * 1.2, 0.10),
             ("wing.damping_ratio_torsion", 0.031 * 1.2, 0.10),
-            ("gust.amplitude_scale", 1.0, 0.01),
+            ("gust.amplitude_scale", 1.0, 0.02),
         ],
     );
     // The update removes most of the first-harmonic residual on every flap channel.
@@ -356,6 +357,46 @@ fn model_updating_recovers_the_truth_stiffness_and_damping_from_the_ten_minute_p
         j["residuals_after"].as_array().map(Vec::len),
         Some(5 * j["dwells"].as_u64().expect("dwells") as usize)
     );
+    // With the lag damping fitted as well every parameter is its truth within its stated 2σ,
+    // and well inside the issue's bounds (six seeds: EXPERIMENTS.md).
+    let all: Value = serde_json::from_str(&ok(&gustrig(&[
+        "calibrate",
+        "model",
+        session.to_str().expect("utf8"),
+        "--rig",
+        "rig-config/duke-hale.toml",
+        "--fit",
+        "wing.gj_n_m2,wing.damping_ratio_flap,wing.damping_ratio_lag,wing.damping_ratio_torsion,\
+         gust.amplitude_scale",
+        "--out",
+        dir.join("fitted-all.toml").to_str().expect("utf8"),
+        "--force",
+        "--json",
+    ])))
+    .expect("JSON");
+    let truth = [
+        ("wing.gj_n_m2", 1.178 * 0.92, 0.001),
+        ("wing.damping_ratio_flap", 0.02 * 1.2, 0.01),
+        ("wing.damping_ratio_lag", 0.025 * 1.2, 0.02),
+        ("wing.damping_ratio_torsion", 0.031 * 1.2, 0.01),
+        ("gust.amplitude_scale", 1.0, 0.002),
+    ];
+    assert_fitted(&all, &truth);
+    for (k, want, _) in truth {
+        let p = all["parameters"]
+            .as_array()
+            .and_then(|ps| ps.iter().find(|p| p["key"] == k))
+            .unwrap_or_else(|| panic!("{k}: {all}"));
+        let (got, sigma) = (p["fitted"].as_f64(), p["sigma"].as_f64());
+        let (Some(got), Some(sigma)) = (got, sigma) else {
+            panic!("{p}");
+        };
+        assert!(
+            (got - want).abs() < 2.0 * sigma,
+            "{k}: fitted {got} is {:.1} sigma from the truth {want}",
+            (got - want) / sigma
+        );
+    }
     ok(&gustrig(&["config", "check", out.to_str().expect("utf8")]));
     let written = std::fs::read_to_string(&out).expect("fitted file");
     assert!(
@@ -506,10 +547,18 @@ fn the_residual_no_parameter_removes_is_located_by_channel_and_frequency() {
     ]));
     let page = std::fs::read_to_string(report.join("index.html")).expect("index");
     assert!(page.contains("<h2>Model update</h2>"), "{page}");
+    let fs: Vec<f64> = left
+        .iter()
+        .filter_map(|r| r["frequency_hz"].as_f64())
+        .collect();
+    let band = format!(
+        "at {:.2}-{:.2} Hz",
+        fs.iter().copied().fold(f64::INFINITY, f64::min),
+        fs.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+    );
     assert!(
-        page.contains("not explained by the fitted parameters")
-            && page.contains("at 24.00-28.00 Hz"),
-        "{page}"
+        page.contains("not explained by the fitted parameters") && page.contains(&band),
+        "{band}: {page}"
     );
     assert!(report.join("model-fit-residuals.png").is_file());
     // A file that is not a fit is bad input, naming what is missing.

@@ -4,6 +4,7 @@
 mod gust;
 mod model;
 mod model_campaign;
+mod model_sigma;
 mod model_sweep;
 mod rig_text;
 

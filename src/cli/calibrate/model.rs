@@ -4,8 +4,9 @@
 //! predictor, run over each session's ticks (re-simulated by the control step from the logged
 //! frames, as replay does) with the rig file's parameters changed, gives the predicted ones.
 //! Levenberg–Marquardt on the parameters' relative changes minimises the noise-weighted
-//! difference; σ and correlations come from the Jacobian at the optimum, so a parameter the
-//! dwells do not determine shows as such instead of a confident value. With `--sweeps` the
+//! difference; σ and correlations come from the Jacobian at the optimum, widened to the noise
+//! the records show at their lines (`model_sigma.rs`), so a parameter the dwells do not
+//! determine shows as such instead of a confident value. With `--sweeps` the
 //! sweep points' frequency response over their band joins the fit (`model_sweep.rs`).
 
 use std::path::PathBuf;
@@ -20,6 +21,7 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::model_sigma;
 use super::model_sweep::{Sweep, SweepLines, frf_misfit, predict_sweeps, sweep_residuals};
 use crate::exit::{CmdResult, Failure, bad_input, runtime};
 use gustrig_model::harmonics::HarmonicAccumulator;
@@ -89,6 +91,8 @@ struct Dwell {
     /// Measured (sin, cos) coefficients of the 1f and 2f lines per channel, and their σ.
     measured: [[f64; 4]; N],
     sigma: [f64; N],
+    /// The measured coefficients' covariance from the record's blocks (`model_sigma.rs`).
+    block_cov: Option<model_sigma::LineCovariance>,
 }
 
 pub(super) struct SessionData {
@@ -157,6 +161,14 @@ fn lines(values: &mut dyn Iterator<Item = (f64, [f64; N])>) -> Option<([[f64; 4]
     Some((out, sigma))
 }
 
+/// The lines of each of `model_sigma::BLOCKS` consecutive blocks of a record.
+fn block_lines(values: &[(f64, [f64; N])]) -> Vec<[[f64; 4]; N]> {
+    values
+        .chunks(values.len().div_ceil(model_sigma::BLOCKS).max(1))
+        .filter_map(|b| lines(&mut b.iter().copied()).map(|(l, _)| l))
+        .collect()
+}
+
 /// The ticks segment `i` recorded, in order.
 pub(super) fn record_ticks(records: &[TickRecord], i: usize) -> Vec<usize> {
     records
@@ -201,13 +213,16 @@ pub(super) fn read_session(
             continue;
         };
         let ticks = record_ticks(&records, i);
-        let vals = ticks.iter().map(|&k| {
-            let r = &records[k];
-            let mut v = [0.0; N];
-            v.copy_from_slice(&r.values[..N]);
-            (ratio * r.cylinder_angle_rad, v)
-        });
-        if let Some((measured, sigma)) = lines(&mut vals.into_iter()) {
+        let vals: Vec<(f64, [f64; N])> = ticks
+            .iter()
+            .map(|&k| {
+                let r = &records[k];
+                let mut v = [0.0; N];
+                v.copy_from_slice(&r.values[..N]);
+                (ratio * r.cylinder_angle_rad, v)
+            })
+            .collect();
+        if let Some((measured, sigma)) = lines(&mut vals.iter().copied()) {
             let run_from = ticks.first().map_or(0, |t| t.saturating_sub(LEAD_TICKS));
             dwells.push(Dwell {
                 label: seg.label.clone(),
@@ -218,6 +233,7 @@ pub(super) fn read_session(
                 ticks,
                 measured,
                 sigma,
+                block_cov: model_sigma::block_covariance(&block_lines(&vals)),
             });
         }
     }
@@ -590,10 +606,12 @@ pub(super) fn fit(
     let dof = (r.len() as f64 - p as f64).max(1.0);
     let chi2 = cost / dof;
     let jtj = jac.transpose() * &jac;
-    let cov = jtj
+    let white = jtj
         .try_inverse()
         .map(|c| c * chi2.max(1.0))
         .unwrap_or_else(|| DMatrix::from_element(p, p, f64::INFINITY));
+    let line_noise: Vec<_> = dwells.iter().map(|d| (d.block_cov, d.sigma)).collect();
+    let cov = model_sigma::widened(&jac, &white, &line_noise);
     let initial: Vec<f64> = keys
         .iter()
         .map(|k| value_of(base, k, &sessions[0].support))
