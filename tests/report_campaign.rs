@@ -170,8 +170,8 @@ fn the_frequency_response_has_the_model_curve_under_its_points() {
         );
         let name = format!("{channel}_rms");
         if !header.contains(&name.as_str()) || channel == "tip_lag_accel_mps2" {
-            // The body accelerometer is not a study channel; the lag response near 4 Hz is
-            // the slope of a resonance where a 0.27 Hz grid step moves it by a factor.
+            // The lag response near 4 Hz is the slope of a resonance where a 0.27 Hz grid
+            // step moves it by a factor.
             continue;
         }
         let c = at(f, col(&name));
@@ -181,6 +181,7 @@ fn the_frequency_response_has_the_model_curve_under_its_points() {
         );
     }
     let svg = std::fs::read_to_string(out.join("frequency_response.svg")).expect("svg");
-    assert_eq!(svg.matches("model curve").count(), 4, "every study channel");
+    // Every channel of the session, the tip-body accelerometer included.
+    assert_eq!(svg.matches("model curve").count(), 5, "every study channel");
     let _ = std::fs::remove_dir_all(&dir);
 }

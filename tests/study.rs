@@ -398,7 +398,7 @@ fn sweep_psd_peaks() {
     let (h, rows) = read_csv(&out.join("sweep_psd.csv"));
     // One-sided bins of a 1024-point (4 s) segment: 0 .. 128 Hz in 0.25 Hz steps.
     assert_eq!(rows.len(), 513);
-    assert_eq!(h.len(), 2 + 2 * 5);
+    assert_eq!(h.len(), 2 + 2 * gustrig_study::CHANNELS.len());
     let (_, t) = read_csv(&out.join("sweep_time.csv"));
     assert_eq!(t.len(), 1024);
 }

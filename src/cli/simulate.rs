@@ -102,7 +102,7 @@ pub fn run(a: SimulateArgs) -> CmdResult {
     let mut model = Model::new(p, flow, gust).map_err(model_error)?;
     let n_out = (dur * OUTPUT_RATE_HZ).round() as usize;
     let n_rec = ((rec * OUTPUT_RATE_HZ).round() as usize).min(n_out).max(1);
-    let mut rows: Vec<(f64, [f64; 5])> = Vec::with_capacity(n_out);
+    let mut rows: Vec<(f64, [f64; CHANNELS.len()])> = Vec::with_capacity(n_out);
     for _ in 0..n_out {
         for _ in 0..decimation {
             model.step().map_err(model_error)?;
@@ -140,7 +140,7 @@ pub fn run(a: SimulateArgs) -> CmdResult {
     Ok(())
 }
 
-fn write_csv(path: &std::path::Path, rows: &[(f64, [f64; 5])]) -> anyhow::Result<()> {
+fn write_csv(path: &std::path::Path, rows: &[(f64, [f64; CHANNELS.len()])]) -> anyhow::Result<()> {
     let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut w = std::io::BufWriter::new(f);
     write!(w, "time_s")?;

@@ -13,7 +13,7 @@ use super::spec::{Case, Harmonic, NormalShape, Spec, Study, Sweep};
 use crate::{OUTPUT_RATE_HZ, channel_values};
 
 /// One value per sensor channel, in the order of `simulate::CHANNELS`.
-pub type Channels = [f64; 5];
+pub type Channels = [f64; 6];
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "kebab-case")]
@@ -180,8 +180,8 @@ fn record(
     m: &mut Model,
     steps_per_sample: usize,
     n: usize,
-) -> Result<[Vec<f64>; 5], gustrig_model::ModelError> {
-    let mut out: [Vec<f64>; 5] = std::array::from_fn(|_| Vec::with_capacity(n));
+) -> Result<[Vec<f64>; 6], gustrig_model::ModelError> {
+    let mut out: [Vec<f64>; 6] = std::array::from_fn(|_| Vec::with_capacity(n));
     for _ in 0..n {
         for _ in 0..steps_per_sample {
             m.step()?;

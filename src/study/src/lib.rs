@@ -26,22 +26,26 @@ use spec::{Case, Spec};
 /// experiment.
 pub const OUTPUT_RATE_HZ: f64 = 256.0;
 
-/// The model outputs a study records, in [`channel_values`] order.
-pub const CHANNELS: [&str; 5] = [
+/// The model outputs a study records, in [`channel_values`] order: the paper's figures'
+/// channels, then the rig's tip-body accelerometer (so a session's report draws the model's
+/// curve under every accelerometer the rig has).
+pub const CHANNELS: [&str; 6] = [
     "root_displacement_m",
     "midspan_flap_accel_mps2",
     "tip_flap_accel_mps2",
     "tip_lag_accel_mps2",
     "tip_twist_rad",
+    "body_flap_accel_mps2",
 ];
 
-pub fn channel_values(o: &gustrig_model::SensorOutputs) -> [f64; 5] {
+pub fn channel_values(o: &gustrig_model::SensorOutputs) -> [f64; 6] {
     [
         o.root_displacement_m,
         o.midspan_flap_accel_mps2,
         o.tip_flap_accel_mps2,
         o.tip_lag_accel_mps2,
         o.tip_twist_rad,
+        o.body_flap_accel_mps2,
     ]
 }
 

@@ -7,8 +7,9 @@
 use serde::{Deserialize, Serialize};
 
 /// Bumped whenever the meaning of a field or of the case order changes: shards written by
-/// an older binary then refuse to merge with newer ones instead of mixing silently.
-pub const FORMAT_VERSION: u32 = 1;
+/// an older binary then refuse to merge with newer ones instead of mixing silently. (2: the
+/// tip-body accelerometer joined the recorded channels.)
+pub const FORMAT_VERSION: u32 = 2;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Spec {

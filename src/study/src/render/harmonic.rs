@@ -261,7 +261,7 @@ pub fn nonlinearity(v: &View, _h: &Harmonic) -> Rendered {
     }
     let x: Vec<f64> = pairs.iter().map(|p| p.0).collect();
     let mut per_channel = Map::new();
-    let mut max_diff = [f64::NAN; 5];
+    let mut max_diff = [f64::NAN; crate::CHANNELS.len()];
     for (c, slot) in max_diff.iter_mut().enumerate() {
         let d: Vec<f64> = pairs
             .iter()
