@@ -406,6 +406,72 @@ mod tests {
         let _ = std::fs::remove_dir_all(&dir);
     }
 
+    /// Every trace stays inside its own panel, whatever its values: a spike a thousand times
+    /// the rest, a NaN gap and infinities (dropped), on linear and log axes alike.
+    #[test]
+    fn traces_stay_inside_their_panels() {
+        let dir = std::env::temp_dir().join(format!("gustrig-figc-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).expect("dir");
+        let x: Vec<f64> = (0..200).map(|i| f64::from(i) * 0.01).collect();
+        let y = |k: f64| -> Vec<f64> {
+            x.iter()
+                .enumerate()
+                .map(|(i, t)| match i {
+                    50 => 1e3 * k,
+                    60 => f64::NAN,
+                    70 => f64::INFINITY,
+                    80 => f64::NEG_INFINITY,
+                    _ => k * (1.0 + (10.0 * t).sin() * 0.5),
+                })
+                .collect()
+        };
+        let panel = |i: usize, log_y: bool| Panel {
+            title: format!("panel {i}"),
+            x_label: "time [s]".into(),
+            y_label: "a [m/s²]".into(),
+            log_y,
+            x_categories: Vec::new(),
+            series: vec![Series {
+                name: format!("trace {i}"),
+                x: x.clone(),
+                y: y(10f64.powi(i as i32)),
+                style: Style::Line,
+                colour: i,
+            }],
+        };
+        let fig = Figure {
+            stem: "c".into(),
+            title: "clipping".into(),
+            panels: vec![panel(0, false), panel(1, true), panel(2, false)],
+        };
+        fig.render(&dir).expect("render");
+        let svg = std::fs::read_to_string(dir.join("c.svg")).expect("svg");
+        let lines: Vec<&str> = svg.split("<polyline").skip(1).collect();
+        for (i, c) in COLOURS.iter().take(3).enumerate() {
+            let stroke = format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+            let ys: Vec<f64> = lines
+                .iter()
+                .filter(|l| l.contains(&stroke))
+                .filter_map(|l| l.split("points=\"").nth(1)?.split('"').next())
+                .flat_map(|pts| pts.split_whitespace())
+                .filter_map(|p| p.split(',').nth(1)?.parse().ok())
+                .collect();
+            assert!(!ys.is_empty(), "panel {i}: no trace drawn ({stroke})");
+            // Panel i's band below the figure's title: 40 px + PANEL_HEIGHT each.
+            let (top, bottom) = (
+                f64::from(PANEL_HEIGHT) * i as f64,
+                40.0 + f64::from(PANEL_HEIGHT) * (i + 1) as f64,
+            );
+            for y in &ys {
+                assert!(
+                    (top..=bottom).contains(y),
+                    "panel {i}: a trace point at y = {y} outside {top}..{bottom}"
+                );
+            }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
     #[test]
     fn a_zero_on_a_log_axis_is_drawn_on_the_floor_and_named() {
         let dir = std::env::temp_dir().join(format!("gustrig-fig0-{}", std::process::id()));
