@@ -271,17 +271,20 @@ fn half_an_lsb_past_full_scale_is_out_of_range() {
 #[test]
 fn not_finite() {
     let nan = DaqSampleB {
-        body_accel_mps2: f64::NAN,
+        body_flap_accel_mps2: f64::NAN,
         ..DaqSampleB::default()
     };
     let err = nan.encode().expect_err("NaN has no counts");
     assert_eq!(
         err,
         EncodeError::NotFinite {
-            signal: "body_accel"
+            signal: "body_flap_accel"
         }
     );
-    assert_eq!(err.to_string(), "signal `body_accel`: value is not finite");
+    assert_eq!(
+        err.to_string(),
+        "signal `body_flap_accel`: value is not finite"
+    );
     let inf = DriveStatus {
         speed_rev_per_s: f64::INFINITY,
         ..DriveStatus::default()
@@ -330,7 +333,7 @@ fn cylinder_angle_must_be_normalised() {
 fn saturating_encode_clamps_and_flags() {
     let m = DaqSampleA {
         root_displacement_m: 1.0,
-        mid_flap_accel_mps2: -1e6,
+        midspan_flap_accel_mps2: -1e6,
         tip_flap_accel_mps2: f64::NAN,
         ..DaqSampleA::default()
     };
@@ -344,8 +347,8 @@ fn saturating_encode_clamps_and_flags() {
             fault: false
         }
     );
-    assert_eq!(back.mid_flap_accel_mps2, -163.84);
-    assert!(back.mid_flap_accel_status.saturated);
+    assert_eq!(back.midspan_flap_accel_mps2, -163.84);
+    assert!(back.midspan_flap_accel_status.saturated);
     assert_eq!(back.tip_flap_accel_mps2, 0.0);
     assert!(back.tip_flap_accel_status.fault);
 }

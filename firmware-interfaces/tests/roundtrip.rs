@@ -39,15 +39,15 @@ fn daq_a() -> impl Strategy<Value = DaqSampleA> {
     (
         any::<u8>(),
         (phys(&s::ROOT_DISPLACEMENT), status()),
-        (phys(&s::MID_FLAP_ACCEL), status()),
+        (phys(&s::MIDSPAN_FLAP_ACCEL), status()),
         (phys(&s::TIP_FLAP_ACCEL), status()),
     )
         .prop_map(|(sync_counter, r, m, t)| DaqSampleA {
             sync_counter,
             root_displacement_m: r.0,
             root_displacement_status: r.1,
-            mid_flap_accel_mps2: m.0,
-            mid_flap_accel_status: m.1,
+            midspan_flap_accel_mps2: m.0,
+            midspan_flap_accel_status: m.1,
             tip_flap_accel_mps2: t.0,
             tip_flap_accel_status: t.1,
         })
@@ -58,7 +58,7 @@ fn daq_b() -> impl Strategy<Value = DaqSampleB> {
     (
         any::<u8>(),
         (phys(&s::TIP_LAG_ACCEL), status()),
-        (phys(&s::BODY_ACCEL), status()),
+        (phys(&s::BODY_FLAP_ACCEL), status()),
         (phys(&s::GUST_ANGLE), status()),
         any::<bool>(),
     )
@@ -66,8 +66,8 @@ fn daq_b() -> impl Strategy<Value = DaqSampleB> {
             sync_counter,
             tip_lag_accel_mps2: l.0,
             tip_lag_accel_status: l.1,
-            body_accel_mps2: b.0,
-            body_accel_status: b.1,
+            body_flap_accel_mps2: b.0,
+            body_flap_accel_status: b.1,
             gust_angle_rad: g.0,
             gust_angle_status: g.1,
             gust_probe_present: present,
@@ -187,10 +187,10 @@ proptest! {
         let Frame::DaqSampleA(got) = encode_decode(Frame::DaqSampleA(m)) else { panic!("wrong type") };
         prop_assert_eq!(got.sync_counter, m.sync_counter);
         assert_within_lsb(&s::ROOT_DISPLACEMENT, m.root_displacement_m, got.root_displacement_m);
-        assert_within_lsb(&s::MID_FLAP_ACCEL, m.mid_flap_accel_mps2, got.mid_flap_accel_mps2);
+        assert_within_lsb(&s::MIDSPAN_FLAP_ACCEL, m.midspan_flap_accel_mps2, got.midspan_flap_accel_mps2);
         assert_within_lsb(&s::TIP_FLAP_ACCEL, m.tip_flap_accel_mps2, got.tip_flap_accel_mps2);
         prop_assert_eq!(got.root_displacement_status, m.root_displacement_status);
-        prop_assert_eq!(got.mid_flap_accel_status, m.mid_flap_accel_status);
+        prop_assert_eq!(got.midspan_flap_accel_status, m.midspan_flap_accel_status);
         prop_assert_eq!(got.tip_flap_accel_status, m.tip_flap_accel_status);
         // In range, the saturating encoder must agree with the checked one.
         prop_assert_eq!(m.encode_saturating(), m.encode().expect("in range"));
@@ -202,10 +202,10 @@ proptest! {
         let Frame::DaqSampleB(got) = encode_decode(Frame::DaqSampleB(m)) else { panic!("wrong type") };
         prop_assert_eq!(got.sync_counter, m.sync_counter);
         assert_within_lsb(&s::TIP_LAG_ACCEL, m.tip_lag_accel_mps2, got.tip_lag_accel_mps2);
-        assert_within_lsb(&s::BODY_ACCEL, m.body_accel_mps2, got.body_accel_mps2);
+        assert_within_lsb(&s::BODY_FLAP_ACCEL, m.body_flap_accel_mps2, got.body_flap_accel_mps2);
         assert_within_lsb(&s::GUST_ANGLE, m.gust_angle_rad, got.gust_angle_rad);
         prop_assert_eq!(got.tip_lag_accel_status, m.tip_lag_accel_status);
-        prop_assert_eq!(got.body_accel_status, m.body_accel_status);
+        prop_assert_eq!(got.body_flap_accel_status, m.body_flap_accel_status);
         prop_assert_eq!(got.gust_angle_status, m.gust_angle_status);
         prop_assert_eq!(got.gust_probe_present, m.gust_probe_present);
         prop_assert_eq!(m.encode_saturating(), m.encode().expect("in range"));

@@ -20,13 +20,14 @@ pub mod signals {
     pub const SYNC_COUNTER: SignalDef = SignalDef::uint("sync_counter", 0, 8, 255.0);
     /// R30 root displacement transducer.
     pub const ROOT_DISPLACEMENT: SignalDef = daq::displacement("root_displacement", 8);
-    pub const MID_FLAP_ACCEL: SignalDef = daq::acceleration("mid_flap_accel", 24);
+    pub const MIDSPAN_FLAP_ACCEL: SignalDef = daq::acceleration("midspan_flap_accel", 24);
     pub const TIP_FLAP_ACCEL: SignalDef = daq::acceleration("tip_flap_accel", 40);
     pub const ROOT_DISPLACEMENT_SATURATED: SignalDef =
         SignalDef::flag("root_displacement_saturated", 56);
     pub const ROOT_DISPLACEMENT_FAULT: SignalDef = SignalDef::flag("root_displacement_fault", 57);
-    pub const MID_FLAP_ACCEL_SATURATED: SignalDef = SignalDef::flag("mid_flap_accel_saturated", 58);
-    pub const MID_FLAP_ACCEL_FAULT: SignalDef = SignalDef::flag("mid_flap_accel_fault", 59);
+    pub const MIDSPAN_FLAP_ACCEL_SATURATED: SignalDef =
+        SignalDef::flag("midspan_flap_accel_saturated", 58);
+    pub const MIDSPAN_FLAP_ACCEL_FAULT: SignalDef = SignalDef::flag("midspan_flap_accel_fault", 59);
     pub const TIP_FLAP_ACCEL_SATURATED: SignalDef = SignalDef::flag("tip_flap_accel_saturated", 60);
     pub const TIP_FLAP_ACCEL_FAULT: SignalDef = SignalDef::flag("tip_flap_accel_fault", 61);
 }
@@ -36,12 +37,12 @@ use signals as s;
 pub const SIGNALS: &[SignalDef] = &[
     s::SYNC_COUNTER,
     s::ROOT_DISPLACEMENT,
-    s::MID_FLAP_ACCEL,
+    s::MIDSPAN_FLAP_ACCEL,
     s::TIP_FLAP_ACCEL,
     s::ROOT_DISPLACEMENT_SATURATED,
     s::ROOT_DISPLACEMENT_FAULT,
-    s::MID_FLAP_ACCEL_SATURATED,
-    s::MID_FLAP_ACCEL_FAULT,
+    s::MIDSPAN_FLAP_ACCEL_SATURATED,
+    s::MIDSPAN_FLAP_ACCEL_FAULT,
     s::TIP_FLAP_ACCEL_SATURATED,
     s::TIP_FLAP_ACCEL_FAULT,
 ];
@@ -61,9 +62,9 @@ const ROOT: Channel = Channel {
     fault: s::ROOT_DISPLACEMENT_FAULT,
 };
 const MID: Channel = Channel {
-    value: s::MID_FLAP_ACCEL,
-    saturated: s::MID_FLAP_ACCEL_SATURATED,
-    fault: s::MID_FLAP_ACCEL_FAULT,
+    value: s::MIDSPAN_FLAP_ACCEL,
+    saturated: s::MIDSPAN_FLAP_ACCEL_SATURATED,
+    fault: s::MIDSPAN_FLAP_ACCEL_FAULT,
 };
 const TIP: Channel = Channel {
     value: s::TIP_FLAP_ACCEL,
@@ -78,8 +79,8 @@ pub struct DaqSampleA {
     pub sync_counter: u8,
     pub root_displacement_m: f64,
     pub root_displacement_status: ChannelStatus,
-    pub mid_flap_accel_mps2: f64,
-    pub mid_flap_accel_status: ChannelStatus,
+    pub midspan_flap_accel_mps2: f64,
+    pub midspan_flap_accel_status: ChannelStatus,
     pub tip_flap_accel_mps2: f64,
     pub tip_flap_accel_status: ChannelStatus,
 }
@@ -92,7 +93,11 @@ impl DaqSampleA {
             self.root_displacement_m,
             self.root_displacement_status,
         )?;
-        MID.write(&mut d, self.mid_flap_accel_mps2, self.mid_flap_accel_status)?;
+        MID.write(
+            &mut d,
+            self.midspan_flap_accel_mps2,
+            self.midspan_flap_accel_status,
+        )?;
         TIP.write(&mut d, self.tip_flap_accel_mps2, self.tip_flap_accel_status)?;
         Ok(DEF.frame(d))
     }
@@ -108,7 +113,11 @@ impl DaqSampleA {
             self.root_displacement_m,
             self.root_displacement_status,
         );
-        MID.write_saturating(&mut d, self.mid_flap_accel_mps2, self.mid_flap_accel_status);
+        MID.write_saturating(
+            &mut d,
+            self.midspan_flap_accel_mps2,
+            self.midspan_flap_accel_status,
+        );
         TIP.write_saturating(&mut d, self.tip_flap_accel_mps2, self.tip_flap_accel_status);
         DEF.frame(d)
     }
@@ -116,14 +125,14 @@ impl DaqSampleA {
     pub fn decode(frame: &RawFrame) -> Result<Self, DecodeError> {
         let d = DEF.accept(frame)?;
         let (root_displacement_m, root_displacement_status) = ROOT.read(d);
-        let (mid_flap_accel_mps2, mid_flap_accel_status) = MID.read(d);
+        let (midspan_flap_accel_mps2, midspan_flap_accel_status) = MID.read(d);
         let (tip_flap_accel_mps2, tip_flap_accel_status) = TIP.read(d);
         Ok(Self {
             sync_counter: s::SYNC_COUNTER.read_u8(d),
             root_displacement_m,
             root_displacement_status,
-            mid_flap_accel_mps2,
-            mid_flap_accel_status,
+            midspan_flap_accel_mps2,
+            midspan_flap_accel_status,
             tip_flap_accel_mps2,
             tip_flap_accel_status,
         })
@@ -132,7 +141,11 @@ impl DaqSampleA {
     pub fn visit_signals(&self, f: SignalVisitor<'_>) {
         f(&s::SYNC_COUNTER, f64::from(self.sync_counter));
         ROOT.visit(f, self.root_displacement_m, self.root_displacement_status);
-        MID.visit(f, self.mid_flap_accel_mps2, self.mid_flap_accel_status);
+        MID.visit(
+            f,
+            self.midspan_flap_accel_mps2,
+            self.midspan_flap_accel_status,
+        );
         TIP.visit(f, self.tip_flap_accel_mps2, self.tip_flap_accel_status);
     }
 

@@ -20,12 +20,13 @@ pub mod signals {
     pub const SYNC_COUNTER: SignalDef = SignalDef::uint("sync_counter", 0, 8, 255.0);
     pub const TIP_LAG_ACCEL: SignalDef = daq::acceleration("tip_lag_accel", 8);
     /// Slender-body accelerometer.
-    pub const BODY_ACCEL: SignalDef = daq::acceleration("body_accel", 24);
+    pub const BODY_FLAP_ACCEL: SignalDef = daq::acceleration("body_flap_accel", 24);
     pub const GUST_ANGLE: SignalDef = daq::angle("gust_angle", 40);
     pub const TIP_LAG_ACCEL_SATURATED: SignalDef = SignalDef::flag("tip_lag_accel_saturated", 56);
     pub const TIP_LAG_ACCEL_FAULT: SignalDef = SignalDef::flag("tip_lag_accel_fault", 57);
-    pub const BODY_ACCEL_SATURATED: SignalDef = SignalDef::flag("body_accel_saturated", 58);
-    pub const BODY_ACCEL_FAULT: SignalDef = SignalDef::flag("body_accel_fault", 59);
+    pub const BODY_FLAP_ACCEL_SATURATED: SignalDef =
+        SignalDef::flag("body_flap_accel_saturated", 58);
+    pub const BODY_FLAP_ACCEL_FAULT: SignalDef = SignalDef::flag("body_flap_accel_fault", 59);
     pub const GUST_ANGLE_SATURATED: SignalDef = SignalDef::flag("gust_angle_saturated", 60);
     pub const GUST_ANGLE_FAULT: SignalDef = SignalDef::flag("gust_angle_fault", 61);
     /// 0 when no gust probe is fitted; the gust channel is then meaningless
@@ -38,12 +39,12 @@ use signals as s;
 pub const SIGNALS: &[SignalDef] = &[
     s::SYNC_COUNTER,
     s::TIP_LAG_ACCEL,
-    s::BODY_ACCEL,
+    s::BODY_FLAP_ACCEL,
     s::GUST_ANGLE,
     s::TIP_LAG_ACCEL_SATURATED,
     s::TIP_LAG_ACCEL_FAULT,
-    s::BODY_ACCEL_SATURATED,
-    s::BODY_ACCEL_FAULT,
+    s::BODY_FLAP_ACCEL_SATURATED,
+    s::BODY_FLAP_ACCEL_FAULT,
     s::GUST_ANGLE_SATURATED,
     s::GUST_ANGLE_FAULT,
     s::GUST_PROBE_PRESENT,
@@ -64,9 +65,9 @@ const LAG: Channel = Channel {
     fault: s::TIP_LAG_ACCEL_FAULT,
 };
 const BODY: Channel = Channel {
-    value: s::BODY_ACCEL,
-    saturated: s::BODY_ACCEL_SATURATED,
-    fault: s::BODY_ACCEL_FAULT,
+    value: s::BODY_FLAP_ACCEL,
+    saturated: s::BODY_FLAP_ACCEL_SATURATED,
+    fault: s::BODY_FLAP_ACCEL_FAULT,
 };
 const GUST: Channel = Channel {
     value: s::GUST_ANGLE,
@@ -81,8 +82,8 @@ pub struct DaqSampleB {
     pub sync_counter: u8,
     pub tip_lag_accel_mps2: f64,
     pub tip_lag_accel_status: ChannelStatus,
-    pub body_accel_mps2: f64,
-    pub body_accel_status: ChannelStatus,
+    pub body_flap_accel_mps2: f64,
+    pub body_flap_accel_status: ChannelStatus,
     /// Only meaningful when `gust_probe_present`; see [`Self::gust_angle_rad`].
     pub gust_angle_rad: f64,
     pub gust_angle_status: ChannelStatus,
@@ -99,7 +100,11 @@ impl DaqSampleB {
     pub fn encode(&self) -> Result<RawFrame, EncodeError> {
         let mut d = self.header();
         LAG.write(&mut d, self.tip_lag_accel_mps2, self.tip_lag_accel_status)?;
-        BODY.write(&mut d, self.body_accel_mps2, self.body_accel_status)?;
+        BODY.write(
+            &mut d,
+            self.body_flap_accel_mps2,
+            self.body_flap_accel_status,
+        )?;
         GUST.write(&mut d, self.gust_angle_rad, self.gust_angle_status)?;
         Ok(DEF.frame(d))
     }
@@ -109,7 +114,11 @@ impl DaqSampleB {
     pub fn encode_saturating(&self) -> RawFrame {
         let mut d = self.header();
         LAG.write_saturating(&mut d, self.tip_lag_accel_mps2, self.tip_lag_accel_status);
-        BODY.write_saturating(&mut d, self.body_accel_mps2, self.body_accel_status);
+        BODY.write_saturating(
+            &mut d,
+            self.body_flap_accel_mps2,
+            self.body_flap_accel_status,
+        );
         GUST.write_saturating(&mut d, self.gust_angle_rad, self.gust_angle_status);
         DEF.frame(d)
     }
@@ -117,14 +126,14 @@ impl DaqSampleB {
     pub fn decode(frame: &RawFrame) -> Result<Self, DecodeError> {
         let d = DEF.accept(frame)?;
         let (tip_lag_accel_mps2, tip_lag_accel_status) = LAG.read(d);
-        let (body_accel_mps2, body_accel_status) = BODY.read(d);
+        let (body_flap_accel_mps2, body_flap_accel_status) = BODY.read(d);
         let (gust_angle_rad, gust_angle_status) = GUST.read(d);
         Ok(Self {
             sync_counter: s::SYNC_COUNTER.read_u8(d),
             tip_lag_accel_mps2,
             tip_lag_accel_status,
-            body_accel_mps2,
-            body_accel_status,
+            body_flap_accel_mps2,
+            body_flap_accel_status,
             gust_angle_rad,
             gust_angle_status,
             gust_probe_present: s::GUST_PROBE_PRESENT.read_bool(d),
@@ -134,7 +143,7 @@ impl DaqSampleB {
     pub fn visit_signals(&self, f: SignalVisitor<'_>) {
         f(&s::SYNC_COUNTER, f64::from(self.sync_counter));
         LAG.visit(f, self.tip_lag_accel_mps2, self.tip_lag_accel_status);
-        BODY.visit(f, self.body_accel_mps2, self.body_accel_status);
+        BODY.visit(f, self.body_flap_accel_mps2, self.body_flap_accel_status);
         GUST.visit(f, self.gust_angle_rad, self.gust_angle_status);
         f(
             &s::GUST_PROBE_PRESENT,

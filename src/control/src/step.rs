@@ -331,14 +331,19 @@ impl Controller {
                 Frame::DaqSampleA(a) => {
                     if let Some(at) = self.sampled_at(expected_sync, a.sync_counter) {
                         self.put(0, a.root_displacement_m, a.root_displacement_status, at);
-                        self.put(1, a.mid_flap_accel_mps2, a.mid_flap_accel_status, at);
+                        self.put(
+                            1,
+                            a.midspan_flap_accel_mps2,
+                            a.midspan_flap_accel_status,
+                            at,
+                        );
                         self.put(2, a.tip_flap_accel_mps2, a.tip_flap_accel_status, at);
                     }
                 }
                 Frame::DaqSampleB(b) => {
                     if let Some(at) = self.sampled_at(expected_sync, b.sync_counter) {
                         self.put(3, b.tip_lag_accel_mps2, b.tip_lag_accel_status, at);
-                        self.put(4, b.body_accel_mps2, b.body_accel_status, at);
+                        self.put(4, b.body_flap_accel_mps2, b.body_flap_accel_status, at);
                         if b.gust_probe_present {
                             self.put(5, b.gust_angle_rad, b.gust_angle_status, at);
                         }

@@ -78,10 +78,10 @@ pub const V3_GRID_PER_LSB: f64 = 64.0;
 pub fn v3_quantum(c: usize) -> f64 {
     let lsb = match c {
         0 => daq_sample_a::signals::ROOT_DISPLACEMENT.factor,
-        1 => daq_sample_a::signals::MID_FLAP_ACCEL.factor,
+        1 => daq_sample_a::signals::MIDSPAN_FLAP_ACCEL.factor,
         2 => daq_sample_a::signals::TIP_FLAP_ACCEL.factor,
         3 => daq_sample_b::signals::TIP_LAG_ACCEL.factor,
-        4 => daq_sample_b::signals::BODY_ACCEL.factor,
+        4 => daq_sample_b::signals::BODY_FLAP_ACCEL.factor,
         _ => daq_sample_b::signals::GUST_ANGLE.factor,
     };
     lsb / V3_GRID_PER_LSB

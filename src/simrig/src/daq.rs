@@ -16,7 +16,7 @@ const SLOTS: [&str; 6] = [
     "tip_flap_accel",
     "tip_lag_accel",
     "body_flap_accel",
-    "gust_probe",
+    "gust_angle",
 ];
 const GUST_SLOT: usize = 5;
 
@@ -164,8 +164,8 @@ impl Daq {
             sync_counter,
             root_displacement_m: r[0].0,
             root_displacement_status: r[0].1,
-            mid_flap_accel_mps2: r[1].0,
-            mid_flap_accel_status: r[1].1,
+            midspan_flap_accel_mps2: r[1].0,
+            midspan_flap_accel_status: r[1].1,
             tip_flap_accel_mps2: r[2].0,
             tip_flap_accel_status: r[2].1,
         };
@@ -174,8 +174,8 @@ impl Daq {
             sync_counter,
             tip_lag_accel_mps2: r[3].0,
             tip_lag_accel_status: r[3].1,
-            body_accel_mps2: r[4].0,
-            body_accel_status: r[4].1,
+            body_flap_accel_mps2: r[4].0,
+            body_flap_accel_status: r[4].1,
             gust_angle_rad: r[5].0,
             gust_angle_status: r[5].1,
             gust_probe_present: present,

@@ -167,7 +167,7 @@ fn sensor_stuck() {
             .all(|s| s.tip_flap_accel_mps2 == v[0].tip_flap_accel_mps2)
     );
     assert!(v.iter().all(|s| s.tip_flap_accel_status.fault));
-    assert!(v.iter().all(|s| s.mid_flap_accel_status.is_ok()));
+    assert!(v.iter().all(|s| s.midspan_flap_accel_status.is_ok()));
     let after: Vec<_> = sim
         .daq_a()
         .into_iter()
@@ -335,7 +335,7 @@ fn flutter_onset() {
             .daq_b()
             .into_iter()
             .filter(|s| range.contains(&s.0))
-            .map(|s| s.1.body_accel_mps2)
+            .map(|s| s.1.body_flap_accel_mps2)
             .collect();
         gustrig_model::signal::rms(&gustrig_model::signal::detrend_mean(&v))
     };

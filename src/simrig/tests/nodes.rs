@@ -237,7 +237,7 @@ fn sensors_agree_with_truth_within_noise() {
         // Against the truth seen through the anti-alias stage, what is left
         // is exactly noise and quantisation.
         res[0].push(s.root_displacement_m - tr.anti_aliased[0]);
-        res[1].push(s.mid_flap_accel_mps2 - tr.anti_aliased[1]);
+        res[1].push(s.midspan_flap_accel_mps2 - tr.anti_aliased[1]);
         res[2].push(s.tip_flap_accel_mps2 - tr.anti_aliased[2]);
         raw_res.push(s.root_displacement_m - tr.outputs.root_displacement_m);
         signal.push(tr.outputs.root_displacement_m);
