@@ -138,6 +138,34 @@ fn tick_label(v: f64, step: f64, scale: f64) -> String {
     if s == "0" { s } else { format!("{s}e{exp}") }
 }
 
+/// Units an axis may carry with an SI prefix (a root displacement in µm, a twist in mrad);
+/// accelerations and spectral densities keep their unit and read in engineering notation.
+const PREFIXABLE: [&str; 5] = ["m", "rad", "s", "N", "Pa"];
+
+/// The axis label with its unit prefixed for an axis of magnitude `scale`, and the divisor
+/// of its values: "RMS [m]" at 4e-4 reads "RMS [µm]", 250, 300. Unchanged (divisor 1) where
+/// plain decimals read well (0.1 to 1e4) or the unit takes no prefix.
+fn si_axis(label: &str, scale: f64) -> (String, f64) {
+    let unchanged = (label.to_string(), 1.0);
+    let Some((head, unit)) = label.strip_suffix(']').and_then(|l| l.rsplit_once('[')) else {
+        return unchanged;
+    };
+    let plain = (0.1..1e4).contains(&scale);
+    if plain || !(PREFIXABLE.contains(&unit) && scale > 0.0 && scale.is_finite()) {
+        return unchanged;
+    }
+    let exp = ((scale.log10().floor() / 3.0).floor() as i32 * 3).clamp(-9, 6);
+    let prefix = match exp {
+        -9 => "n",
+        -6 => "µ",
+        -3 => "m",
+        3 => "k",
+        6 => "M",
+        _ => return unchanged,
+    };
+    (format!("{head}[{prefix}{unit}]"), 10f64.powi(exp))
+}
+
 /// A non-empty range covering `v`, padded so flat data still gets an axis.
 fn range(v: impl Iterator<Item = f64>, pad_frac: f64) -> (f64, f64) {
     let (lo, hi) = v.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
@@ -188,11 +216,12 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
         let (y_scale, x_scale) = (y0.abs().max(y1.abs()), x0.abs().max(x1.abs()));
         // The axis's largest value sets the form (plain or one exponent) for all its labels.
         let log_top = 10f64.powf(y0.max(y1));
+        let (y_desc, div) = si_axis(&panel.y_label, if panel.log_y { log_top } else { y_scale });
         let log_fmt = |v: &f64| {
-            let d = 10f64.powf(*v);
-            tick_label(d, d * (10f64.powf(step) - 1.0), log_top)
+            let d = 10f64.powf(*v) / div;
+            tick_label(d, d * (10f64.powf(step) - 1.0), log_top / div)
         };
-        let lin_fmt = |v: &f64| tick_label(*v, step, y_scale);
+        let lin_fmt = |v: &f64| tick_label(*v / div, step / div, y_scale / div);
         let cats = &panel.x_categories;
         let x_fmt = |v: &f64| {
             if cats.is_empty() {
@@ -233,7 +262,7 @@ fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, fig: &Figure) -> Resul
         chart
             .configure_mesh()
             .x_desc(x_desc.as_str())
-            .y_desc(panel.y_label.as_str())
+            .y_desc(y_desc.as_str())
             .y_label_formatter(y_fmt)
             .x_label_formatter(&x_fmt)
             .x_labels(if cats.is_empty() {
@@ -390,11 +419,11 @@ mod tests {
                 .unwrap_or_else(|| panic!("legend entry {name}"));
             assert!(*lx > plot_right, "{name} at x = {lx}, inside the plot");
         }
-        assert!(t.iter().any(|(_, b)| b == "RMS [m]"), "{t:?}");
         assert!(t.iter().any(|(_, b)| b == "point"));
-        // One exponent on the axis: labels like 250e-6, none like 2.500e-4.
-        assert!(t.iter().any(|(_, b)| b.ends_with("e-6")), "{t:?}");
-        assert!(!t.iter().any(|(_, b)| b.contains("e-4")), "{t:?}");
+        // Metres at 1e-4 read in µm: labels like 250, none like 2.500e-4 or 250e-6.
+        assert!(t.iter().any(|(_, b)| b == "RMS [µm]"), "{t:?}");
+        assert!(t.iter().any(|(_, b)| b == "250"), "{t:?}");
+        assert!(!t.iter().any(|(_, b)| b.contains("e-")), "{t:?}");
         // Ten data markers inside the plot, two legend markers beside it.
         let cx: Vec<f64> = svg
             .split("<circle cx=\"")
@@ -509,6 +538,20 @@ mod tests {
             "{svg}"
         );
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn axes_in_metres_and_radians_take_an_si_prefix_and_others_keep_their_unit() {
+        assert_eq!(si_axis("RMS [m]", 4e-4), ("RMS [µm]".to_string(), 1e-6));
+        assert_eq!(si_axis("RMS [m]", 1.2e-3), ("RMS [mm]".to_string(), 1e-3));
+        assert_eq!(
+            si_axis("twist [rad]", 0.02),
+            ("twist [mrad]".to_string(), 1e-3)
+        );
+        assert_eq!(si_axis("RMS [m]", 0.5), ("RMS [m]".to_string(), 1.0));
+        assert_eq!(si_axis("RMS [m/s²]", 1e-3), ("RMS [m/s²]".to_string(), 1.0));
+        assert_eq!(si_axis("damping ratio (1)", 1e-3).1, 1.0);
+        assert_eq!(si_axis("RMS [m]", 0.0).1, 1.0);
     }
 
     #[test]
