@@ -305,21 +305,27 @@ fn model_updating_recovers_the_truth_stiffness_and_damping_from_the_ten_minute_p
         session.to_str().expect("utf8"),
         "--force",
     ]));
+    let fit = |keys: &str, out: &std::path::Path| -> Value {
+        serde_json::from_str(&ok(&gustrig(&[
+            "calibrate",
+            "model",
+            session.to_str().expect("utf8"),
+            "--rig",
+            "rig-config/duke-hale.toml",
+            "--fit",
+            keys,
+            "--out",
+            out.to_str().expect("utf8"),
+            "--force",
+            "--json",
+        ])))
+        .expect("JSON")
+    };
     let out = dir.join("fitted.toml");
-    let j: Value = serde_json::from_str(&ok(&gustrig(&[
-        "calibrate",
-        "model",
-        session.to_str().expect("utf8"),
-        "--rig",
-        "rig-config/duke-hale.toml",
-        "--fit",
+    let j = fit(
         "wing.gj_n_m2,wing.damping_ratio_flap,wing.damping_ratio_torsion,gust.amplitude_scale",
-        "--out",
-        out.to_str().expect("utf8"),
-        "--force",
-        "--json",
-    ])))
-    .expect("JSON");
+        &out,
+    );
     // The issue's bounds (GJ 1 %, damping 10 %, gust 2 %), met with room: the gust scale was
     // 3.3 % high while the predictor fed the model a chord between 256 Hz gust samples, and
     // 0.7 % until the gust rate at a step's ends was mended (EXPERIMENTS.md).
@@ -359,21 +365,11 @@ fn model_updating_recovers_the_truth_stiffness_and_damping_from_the_ten_minute_p
     );
     // With the lag damping fitted as well every parameter is its truth within its stated 2σ,
     // and well inside the issue's bounds (six seeds: EXPERIMENTS.md).
-    let all: Value = serde_json::from_str(&ok(&gustrig(&[
-        "calibrate",
-        "model",
-        session.to_str().expect("utf8"),
-        "--rig",
-        "rig-config/duke-hale.toml",
-        "--fit",
+    let all = fit(
         "wing.gj_n_m2,wing.damping_ratio_flap,wing.damping_ratio_lag,wing.damping_ratio_torsion,\
          gust.amplitude_scale",
-        "--out",
-        dir.join("fitted-all.toml").to_str().expect("utf8"),
-        "--force",
-        "--json",
-    ])))
-    .expect("JSON");
+        &dir.join("fitted-all.toml"),
+    );
     let truth = [
         ("wing.gj_n_m2", 1.178 * 0.92, 0.001),
         ("wing.damping_ratio_flap", 0.02 * 1.2, 0.01),
