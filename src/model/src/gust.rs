@@ -120,8 +120,8 @@ fn interp(xs: &[f64], ys: &[f64], x: f64) -> f64 {
     ys[ys.len() - 1]
 }
 
-/// How close to the newest sample a time counts as that sample, s: far below any sample
-/// spacing, far above the rounding of a session's times.
+/// How close to a sample a time counts as that sample, s: far below any sample spacing, far
+/// above the rounding of a session's times.
 const AT_SAMPLE_S: f64 = 1e-9;
 
 /// A time series pushed sample by sample (the live rig feeds this). Fixed capacity, allocated
@@ -556,6 +556,12 @@ mod tests {
             }
         }
         assert!((s.eval(tn - ulp(tn)).1 - 7.0).abs() < 1e-6);
+        // From the left an interior sample ends the segment before it, an ulp either way.
+        let t2 = 2.0 * h;
+        for tt in [t2 - ulp(t2), t2, t2 + ulp(t2)] {
+            let (_, r) = s.eval_side(tt, Side::Left);
+            assert!((r - 3.0).abs() < 1e-6, "left of {tt}: rate {r}");
+        }
         // Beyond the data, by more than rounding: held.
         assert_eq!(s.eval(tn + 1e-6).1, 0.0);
         assert_eq!(s.eval(-1e-6).1, 0.0);
