@@ -605,13 +605,8 @@ pub(super) fn fit(
     let residuals_after = point_residuals(&pred.0, &dwells, sessions);
     let dof = (r.len() as f64 - p as f64).max(1.0);
     let chi2 = cost / dof;
-    let jtj = jac.transpose() * &jac;
-    let white = jtj
-        .try_inverse()
-        .map(|c| c * chi2.max(1.0))
-        .unwrap_or_else(|| DMatrix::from_element(p, p, f64::INFINITY));
     let line_noise: Vec<_> = dwells.iter().map(|d| (d.block_cov, d.sigma)).collect();
-    let cov = model_sigma::widened(&jac, &white, &line_noise);
+    let cov = model_sigma::covariance(&jac, chi2, &line_noise);
     let initial: Vec<f64> = keys
         .iter()
         .map(|k| value_of(base, k, &sessions[0].support))

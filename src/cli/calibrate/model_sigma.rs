@@ -47,19 +47,17 @@ pub(super) fn block_covariance(blocks: &[[[f64; 4]; N]]) -> Option<LineCovarianc
     }))
 }
 
-/// The parameters' covariance: `white` (the least-squares one, already scaled by the reduced
-/// χ²) widened to the sandwich over the dwells' block covariances. `jac` holds the
-/// noise-weighted residuals' Jacobian, the dwells' rows first (dwell, channel, 4 coefficients,
-/// each divided by the channel's σ), then rows that stay white (the sweeps' lines).
-pub(super) fn widened(
-    jac: &DMatrix<f64>,
-    white: &DMatrix<f64>,
-    lines: &[LineNoise],
-) -> DMatrix<f64> {
+/// The parameters' covariance: the least-squares one, (J'J)⁻¹ scaled by the reduced χ² where
+/// that exceeds 1, widened to the sandwich over the dwells' block covariances (infinite where
+/// J'J is singular: the data do not determine the parameters). `jac` holds the noise-weighted
+/// residuals' Jacobian, the dwells' rows first (dwell, channel, 4 coefficients, each divided
+/// by the channel's σ), then rows that stay white (the sweeps' lines).
+pub(super) fn covariance(jac: &DMatrix<f64>, chi2: f64, lines: &[LineNoise]) -> DMatrix<f64> {
     let p = jac.ncols();
     let Some(bread) = (jac.transpose() * jac).try_inverse() else {
-        return white.clone();
+        return DMatrix::from_element(p, p, f64::INFINITY);
     };
+    let white = &bread * chi2.max(1.0);
     let mut meat = DMatrix::<f64>::zeros(p, p);
     let dwell_rows = lines.len() * N * 4;
     for (d, (cov, sigma)) in lines.iter().enumerate() {
@@ -102,18 +100,20 @@ mod tests {
         let rows = 2 * N * 4;
         let jac = DMatrix::from_fn(rows, 2, |i, j| ((i * 7 + j * 3) % 5) as f64 - 2.0);
         let white = (jac.transpose() * &jac).try_inverse().expect("inverse");
+        // A reduced χ² below 1 leaves the least-squares covariance as it is.
+        let widened = |lines: &[LineNoise]| covariance(&jac, 0.5, lines);
         let sigma = [0.5; N];
         let same: [Matrix4<f64>; N] = std::array::from_fn(|_| Matrix4::identity() * 0.25);
-        let got = widened(&jac, &white, &[(Some(same), sigma), (None, sigma)]);
+        let got = widened(&[(Some(same), sigma), (None, sigma)]);
         assert!((got - &white).abs().max() < 1e-12);
         let four: [Matrix4<f64>; N] = std::array::from_fn(|_| Matrix4::identity() * 4.0);
-        let got = widened(&jac, &white, &[(Some(four), sigma), (Some(four), sigma)]);
+        let got = widened(&[(Some(four), sigma), (Some(four), sigma)]);
         for i in 0..2 {
             assert!((got[(i, i)] / white[(i, i)] - 16.0).abs() < 1e-9);
         }
         // Less noise at the lines than the white σ says: never narrower.
         let tiny: [Matrix4<f64>; N] = std::array::from_fn(|_| Matrix4::identity() * 1e-6);
-        let got = widened(&jac, &white, &[(Some(tiny), sigma), (Some(tiny), sigma)]);
+        let got = widened(&[(Some(tiny), sigma), (Some(tiny), sigma)]);
         for i in 0..2 {
             assert!((got[(i, i)] / white[(i, i)] - 1.0).abs() < 1e-9);
         }

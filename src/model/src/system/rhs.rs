@@ -541,26 +541,9 @@ mod tests {
                 scratch,
                 ..
             } = &mut m;
-            rhs_sized::<6, 10>(
-                core,
-                params,
-                gust,
-                &flow,
-                (0.013, Side::Right),
-                &x,
-                &mut a,
-                scratch,
-            );
-            rhs_sized::<0, 0>(
-                core,
-                params,
-                gust,
-                &flow,
-                (0.013, Side::Right),
-                &x,
-                &mut b,
-                scratch,
-            );
+            let at = (0.013, Side::Right);
+            rhs_sized::<6, 10>(core, params, gust, &flow, at, &x, &mut a, scratch);
+            rhs_sized::<0, 0>(core, params, gust, &flow, at, &x, &mut b, scratch);
             let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&a), bits(&b), "theta0 = {theta0_rad}");
             assert!(a.iter().all(|v| v.is_finite()));
