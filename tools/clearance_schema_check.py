@@ -21,7 +21,7 @@ def main(path):
                 if schema is None:
                     assert sch.encoding == "jsonschema", sch.encoding
                     schema = json.loads(sch.data)
-                    jsonschema.Draft202012Validator.check_schema(schema)
+                    jsonschema.validators.validator_for(schema).check_schema(schema)
                 d = json.loads(msg.data)
                 jsonschema.validate(d, schema)
                 steps.append(d)

@@ -107,8 +107,10 @@ def check_json_messages(path):
             if schema.id not in validators:
                 try:
                     parsed = json.loads(schema.data)
-                    jsonschema.Draft202012Validator.check_schema(parsed)
-                    validators[schema.id] = jsonschema.Draft202012Validator(parsed)
+                    # The draft the schema's own `$schema` names (gustrig: draft 7).
+                    cls = jsonschema.validators.validator_for(parsed)
+                    cls.check_schema(parsed)
+                    validators[schema.id] = cls(parsed)
                     if not parsed.get("required"):
                         problems.append(f"{channel.topic}: schema {schema.name!r} names no required fields")
                 except Exception as e:

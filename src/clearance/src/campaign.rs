@@ -14,7 +14,7 @@ use crate::step::{StepRule, shrink_step};
 use crate::trend::{DampingPoint, TrendOptions, damping_trend};
 
 /// Everything the decision needs besides the measurements.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct CampaignOptions {
     /// Air density (kg/m³), for the dynamic pressure.
     pub air_density_kg_per_m3: f64,
@@ -37,7 +37,7 @@ pub struct CampaignOptions {
 }
 
 /// One identified mode of a step.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct StepMode {
     /// Natural frequency (Hz).
     pub frequency_hz: f64,
@@ -61,7 +61,7 @@ impl From<&crate::identify::ModeEstimate> for StepMode {
 }
 
 /// What the decision does with the next step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Action {
     /// Take the next step.
@@ -75,7 +75,7 @@ pub enum Action {
 }
 
 /// Why a clearance stops without a trip.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum StopKind {
     /// The next step would pass the bound / clearance margin.
@@ -87,7 +87,7 @@ pub enum StopKind {
 }
 
 /// The decision after one step.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Decision {
     /// What to do.
     pub action: Action,
@@ -102,7 +102,7 @@ pub struct Decision {
 }
 
 /// One step's line of the clearance table (the `/clearance/step` message).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct StepReport {
     /// Step number from 0.
     pub step: u32,

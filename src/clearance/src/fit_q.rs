@@ -11,7 +11,7 @@ use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// One airspeed step's margin.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct MarginPoint {
     /// Dynamic pressure q = rho U^2 / 2 (Pa).
     pub dynamic_pressure_pa: f64,
@@ -22,7 +22,7 @@ pub struct MarginPoint {
 }
 
 /// Options of [`fit_margin_with`].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct MarginFitOptions {
     /// The zero crossing is searched up to this multiple of the highest measured q; beyond
     /// it the quadratic says nothing trustworthy. 4 = twice the highest airspeed.
@@ -47,7 +47,7 @@ impl Default for MarginFitOptions {
 }
 
 /// Which polynomial was fitted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 pub enum MarginModel {
     /// F = B2 q^2 + B1 q + B0 (3 points or more; exactly 3 interpolate).
     Quadratic,
@@ -56,7 +56,7 @@ pub enum MarginModel {
 }
 
 /// How `predicted_flutter_speed_lower_mps` was obtained.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 pub enum LowerBoundMethod {
     /// The Phi(-k) quantile of U_F over coefficient samples from their covariance.
     MonteCarlo {
@@ -70,7 +70,7 @@ pub enum LowerBoundMethod {
 }
 
 /// Result of [`fit_margin()`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct MarginFit {
     /// Polynomial fitted.
     pub model: MarginModel,

@@ -8,7 +8,7 @@ use nalgebra::Complex;
 use serde::{Deserialize, Serialize};
 
 /// How the record is cut into segments for spectral averaging.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub enum Averaging {
     /// Consecutive segments of exactly one excitation period, no window, no overlap.
     ///

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Options of [`identify()`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct IdOptions {
     /// Lower edge of the fitted band (Hz).
     pub band_low_hz: f64,
@@ -66,7 +66,7 @@ impl IdOptions {
 }
 
 /// One identified mode.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ModeEstimate {
     /// Undamped natural frequency f_n (Hz).
     pub frequency_hz: f64,
@@ -96,7 +96,7 @@ impl ModeEstimate {
 }
 
 /// How well the fit matches the data.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct FitQuality {
     /// ||H_model - H1|| / ||H1|| over channels and lines.
     pub normalized_residual: f64,
@@ -122,7 +122,7 @@ pub struct FitQuality {
 }
 
 /// Result of [`identify()`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Identification {
     /// Modes sorted by frequency.
     pub modes: Vec<ModeEstimate>,

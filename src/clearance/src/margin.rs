@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 
 /// The two modes' pole parameters: decay rates beta_i = zeta_i omega_ni (1/s, positive when
 /// stable) and damped frequencies omega_i (rad/s).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct PolePair {
     /// beta_1 (1/s).
     pub decay_1_per_s: f64,
@@ -121,7 +121,7 @@ pub fn flutter_margin_gradient(pair: &PolePair) -> Result<[f64; 4], MarginError>
 }
 
 /// A flutter margin with its first-order standard deviation.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct MarginEstimate {
     /// F (1/s^4).
     pub margin: f64,

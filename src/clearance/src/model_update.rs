@@ -106,7 +106,7 @@ impl UpdateStep<'_> {
 
 /// Model-error floors on the residuals: the identification's σ alone would let one
 /// well-identified but nonlinearly biased step take all the weight.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct UpdateOptions {
     /// Relative floor on σ_f (1).
     pub frequency_floor: f64,
@@ -154,7 +154,7 @@ impl Default for UpdateOptions {
 }
 
 /// One fitted scale factor.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct FittedScale {
     /// The parameter's name.
     pub name: String,
@@ -165,7 +165,7 @@ pub struct FittedScale {
 }
 
 /// One candidate structure and how well it fitted.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Candidate {
     /// [`ModalModel::name`].
     pub model: String,
@@ -193,7 +193,7 @@ pub struct Candidate {
 pub const CONSISTENT_CHI2_RATIO: f64 = 3.0;
 
 /// The updated model and its flutter speed.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ModelUpdate {
     /// The chosen structure: of the candidates consistent with the data, the one with the
     /// lowest lower bound.

@@ -9,7 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 /// Whether a proposed airspeed is inside the clearance limit.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct StepDecision {
     /// The step may be taken.
     pub allowed: bool,
@@ -68,7 +68,7 @@ pub fn next_step_allowed(
 }
 
 /// Parameters of [`shrink_step`].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct StepRule {
     /// Step while the margin is comfortable (m/s).
     pub nominal_step_mps: f64,
@@ -89,7 +89,7 @@ impl Default for StepRule {
 }
 
 /// The proposed next airspeed.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct StepProposal {
     /// Next airspeed (m/s); equal to the current one when holding.
     pub next_airspeed_mps: f64,

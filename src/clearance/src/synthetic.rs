@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// What an output channel measures.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 pub enum OutputKind {
     /// Acceleration (m/s^2): has a feed-through from the input.
     Acceleration,
@@ -20,7 +20,7 @@ pub enum OutputKind {
 }
 
 /// One mode of a [`ModalSystem`]: q'' + 2 zeta w q' + w^2 q = gain * alpha_g.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct SyntheticMode {
     /// Natural frequency (Hz).
     pub frequency_hz: f64,
@@ -33,7 +33,7 @@ pub struct SyntheticMode {
 }
 
 /// A linear continuous-time system of uncoupled modes seen by several sensors.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ModalSystem {
     /// Modes.
     pub modes: Vec<SyntheticMode>,
@@ -163,7 +163,7 @@ impl DiscreteSystem {
 /// The rotating-slotted-cylinder gust as a repeated linear sweep: within each period the
 /// cylinder's rotation frequency goes linearly from `start_hz` to `end_hz`, and the gust
 /// angle is a1 sin(phi) + a2 sin(2 phi) (first and second harmonic of the rotation).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct RscSweep {
     /// Rotation frequency at the start of each period (Hz).
     pub start_hz: f64,
@@ -211,7 +211,7 @@ impl RscSweep {
 }
 
 /// Sensor noise: white Gaussian then quantisation.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct SensorNoise {
     /// Standard deviation of the white noise (output unit).
     pub white_sigma: f64,

@@ -17,7 +17,7 @@ branch predicts no flutter, one over the falling branch depends on the steps cho
 flutter margin fitted against dynamic pressure";
 
 /// One step's damping estimate for one mode.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct DampingPoint {
     /// Airspeed (m/s).
     pub airspeed_mps: f64,
@@ -28,7 +28,7 @@ pub struct DampingPoint {
 }
 
 /// Options of [`damping_trend()`].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct TrendOptions {
     /// Fit only the `last_n` highest-airspeed points (at least 2).
     pub last_n: usize,
@@ -49,7 +49,7 @@ impl Default for TrendOptions {
 }
 
 /// One polynomial fit of zeta(U).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct TrendFit {
     /// Coefficients c_0, c_1, ... of zeta(U) = sum c_j U^j (U in m/s).
     pub coefficients: Vec<f64>,
@@ -62,7 +62,7 @@ pub struct TrendFit {
 }
 
 /// Result of [`damping_trend()`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct DampingTrend {
     /// Weighted straight line over the points used.
     pub linear: TrendFit,

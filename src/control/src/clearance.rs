@@ -6,7 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case", tag = "verdict")]
 pub enum ClearanceVerdict {
     /// The step is cleared: go on to `next_airspeed_mps`.
@@ -32,7 +32,7 @@ impl ClearanceVerdict {
 }
 
 /// Why a clearance ended without a trip.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ClearanceStop {
     /// The next step would exceed the flutter estimate's lower bound / `clearance_margin`.

@@ -18,7 +18,7 @@ const GUST_SAMPLES: usize = 64 * 8;
 /// Model channels compared with the DAQ channels 0..5 (root, mid, tip, lag, body).
 pub const PREDICTED_CHANNELS: usize = 5;
 
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Prediction {
     pub tick: u64,
     pub predicted: [f64; PREDICTED_CHANNELS],

@@ -16,7 +16,9 @@ pub const CHANNELS: [&str; 6] = [
 ];
 pub const N_CHANNELS: usize = CHANNELS.len();
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Default, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum SupervisorState {
     /// Excitation off, waiting for the operator to start (pre-arm checks run here).
@@ -44,7 +46,9 @@ pub enum SupervisorState {
     Complete,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default, Deserialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Serialize, Default, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Phase {
     #[default]
@@ -58,7 +62,7 @@ pub enum Phase {
     Verdict,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case", tag = "trip")]
 pub enum Trip {
     ChannelStale {
@@ -144,7 +148,7 @@ impl Trip {
 }
 
 /// Discrete happenings of a tick (at most one per tick; the record carries the state anyway).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case", tag = "event")]
 pub enum Event {
     Armed,
@@ -259,7 +263,7 @@ impl Event {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PreArmFailure {
     NodeNotOperational {
@@ -316,33 +320,52 @@ impl PreArmFailure {
     }
 }
 
-/// Everything the loop decided in one tick. Replay recomputes these and compares them bit for
-/// bit, so every field is a deterministic function of the inputs.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+/// Everything the loop decided in one tick (256 Hz), SI units. Replay recomputes these and
+/// compares them bit for bit, so every field is a deterministic function of the inputs.
+/// `values[i]` and `sample_age_ticks[i]` are the channels of the session's `channels`
+/// metadata in order (root_displacement_m, midspan_flap_accel_mps2, tip_flap_accel_mps2,
+/// tip_lag_accel_mps2, body_flap_accel_mps2, gust_angle_rad); `/controller/signals` carries
+/// them by name.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default, schemars::JsonSchema)]
+#[schemars(deny_unknown_fields)]
 pub struct TickRecord {
     pub tick: u64,
+    /// tick x 3906250 ns since the session's start.
     pub time_ns: u64,
     pub state: SupervisorState,
     pub phase: Phase,
+    /// The plan segment (point) the tick belongs to.
     pub segment: u32,
+    /// The point's record window is open: its samples count in its results.
     pub recording: bool,
+    /// The latched trip, with its kind under `trip`.
     pub trip: Option<Trip>,
     /// Latest value per channel (SI units, see CHANNELS) and the tick it was sampled at.
     pub values: [f64; N_CHANNELS],
+    /// Ticks since each channel's sample; 4294967295: no sample yet.
     pub sample_age_ticks: [u32; N_CHANNELS],
+    /// Bit i: channel i saturated.
     pub saturated_mask: u8,
+    /// Bit i: channel i flagged faulty by the DAQ.
     pub fault_mask: u8,
     pub airspeed_mps: f64,
     pub target_airspeed_mps: f64,
+    /// The RSC drive's reported speed.
     pub drive_speed_rev_per_s: f64,
+    /// The RSC cylinder's reported angle.
     pub cylinder_angle_rad: f64,
+    /// The drive's DRIVE_STATUS state.
     pub drive_state: u8,
+    /// The gust frequency the drive makes: its speed times the rig's gust_frequency_ratio.
     pub gust_frequency_hz: f64,
+    /// The drive command sent this tick: enable, quick stop, speed and rolling counter.
     pub cmd_enable: bool,
     pub cmd_quick_stop: bool,
     pub cmd_speed_rev_per_s: f64,
     pub cmd_counter: u8,
+    /// Frames received this tick, and those that failed to decode.
     pub frames_rx: u16,
     pub decode_errors: u16,
+    /// Missed periods so far.
     pub overruns: u32,
 }

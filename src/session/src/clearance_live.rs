@@ -26,15 +26,26 @@ pub struct StepOutcome {
     pub verdict: ClearanceVerdict,
 }
 
+/// One `/clearance/step` message: a flutter-clearance step's report (the flutter pair
+/// identified from the known gust input, the Zimmerman-Weissenburger margin, the four
+/// flutter-speed estimates and the decision on the next step) with the tick its record ended
+/// at and its plan segment. SI units; the margin F in 1/s^4.
+#[derive(Debug, Clone, serde::Serialize, schemars::JsonSchema)]
+pub struct ClearanceStepRecord<'a> {
+    pub tick: u64,
+    pub segment: u32,
+    #[serde(flatten)]
+    pub report: &'a StepReport,
+}
+
 impl StepOutcome {
     /// The `/clearance/step` message: the report with its tick and segment.
     pub fn json(&self, tick: u64) -> Result<Vec<u8>, serde_json::Error> {
-        let mut v = serde_json::to_value(&self.report)?;
-        if let Some(o) = v.as_object_mut() {
-            o.insert("tick".into(), serde_json::json!(tick));
-            o.insert("segment".into(), serde_json::json!(self.segment));
-        }
-        serde_json::to_vec(&v)
+        serde_json::to_vec(&ClearanceStepRecord {
+            tick,
+            segment: self.segment,
+            report: &self.report,
+        })
     }
 }
 
@@ -207,13 +218,6 @@ pub fn verdict_of(r: &StepReport) -> ClearanceVerdict {
             },
         },
     }
-}
-
-/// The `/controller/events` record of a verdict fed to the step (replay feeds it back).
-pub(crate) fn verdict_json(tick: u64, v: &ClearanceVerdict) -> Vec<u8> {
-    serde_json::json!({"tick": tick, "clearance_verdict": v})
-        .to_string()
-        .into_bytes()
 }
 
 /// One line for the operator: the step, its pair, the four estimates and the decision.

@@ -6,7 +6,7 @@ pub mod blocks;
 pub mod clearance_live;
 pub mod end_watch;
 mod error;
-mod event_log;
+pub mod event_log;
 pub mod flutter_model;
 pub mod live;
 pub mod live_tracker;

@@ -17,13 +17,22 @@ use gustrig_frames::messages::{daq_sample_a, daq_sample_b};
 use gustrig_telemetry::FIRST_SCHEMA_VERSION;
 use serde::Serialize;
 
-#[derive(Serialize)]
-struct PredictionV2 {
-    tick: u64,
-    predicted: [f32; PREDICTED_CHANNELS],
-    residual: [f32; PREDICTED_CHANNELS],
-    gust_angle_rad: f32,
-    late: bool,
+/// One `/predictor/prediction` record as v2 and later write it per tick (v3 and v4: once
+/// unpacked from its block): the predictor's values for the tick, SI units at f32 precision,
+/// for the first five channels of the tick record (root_displacement_m,
+/// midspan_flap_accel_mps2, tip_flap_accel_mps2, tip_lag_accel_mps2, body_flap_accel_mps2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
+#[schemars(deny_unknown_fields)]
+pub struct PredictionRecord {
+    pub tick: u64,
+    /// The predicted value per channel.
+    pub predicted: [f32; PREDICTED_CHANNELS],
+    /// Measured minus predicted, per channel.
+    pub residual: [f32; PREDICTED_CHANNELS],
+    /// The gust angle the predictor was fed (reconstructed from the drive's cylinder angle).
+    pub gust_angle_rad: f32,
+    /// The prediction arrived after its tick's deadline.
+    pub late: bool,
 }
 
 /// A prediction record as a session of `schema_version` spells it per tick (v3: once
@@ -61,7 +70,7 @@ pub fn write_prediction_json(
     }
     serde_json::to_writer(
         out,
-        &PredictionV2 {
+        &PredictionRecord {
             tick: p.tick,
             predicted: p.predicted.map(|x| x as f32),
             residual: p.residual.map(|x| x as f32),
@@ -117,7 +126,7 @@ pub fn v3_prediction_json(
     });
     serde_json::to_writer(
         out,
-        &PredictionV2 {
+        &PredictionRecord {
             tick,
             predicted: *predicted,
             residual,

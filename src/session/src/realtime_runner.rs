@@ -21,10 +21,10 @@ use gustrig_rig::can::CanBackend;
 use gustrig_telemetry::{LogItem, SessionInfo, SessionWriter, Topic};
 
 use crate::blocks::Packer;
-use crate::clearance_live::{LiveClearance, StepOutcome, verdict_json};
+use crate::clearance_live::{LiveClearance, StepOutcome};
 use crate::end_watch::{EndWatch, Verdict};
 use crate::error::SessionError;
-use crate::event_log::{bus_event_json, event_json, operator_json, overrun_json};
+use crate::event_log::{bus_event_json, event_json, operator_json, overrun_json, verdict_json};
 use crate::live::command_of;
 use crate::live_tracker::LiveTracker;
 use crate::results::Results;

@@ -35,18 +35,26 @@ impl Acc {
     }
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
+#[schemars(deny_unknown_fields)]
 pub struct ChannelResult {
+    /// The channel's name, unit-suffixed as in the rig file (e.g. `tip_flap_accel_mps2`).
     pub channel: &'static str,
+    /// RMS about the record's mean, in the channel's unit.
     pub measured_rms: f64,
     pub predicted_rms: f64,
+    /// measured_rms / predicted_rms; null where the prediction's RMS is zero.
     pub ratio: Option<f64>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+/// One `/controller/point_results` message: a plan point's RMS over its record, measured and
+/// predicted, per channel (SI units).
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
+#[schemars(deny_unknown_fields)]
 pub struct PointResult {
     pub segment: u32,
     pub label: String,
+    /// Ticks in the record.
     pub samples: u64,
     pub gust_frequency_hz: f64,
     pub airspeed_mps: f64,

@@ -21,11 +21,11 @@ use gustrig_simrig::{FaultKind, FaultSchedule, SimOptions, VirtualRig};
 use gustrig_telemetry::{LogItem, Logger, LoggerHandle, SessionInfo, SessionWriter, Topic};
 
 use crate::blocks::Packer;
-use crate::clearance_live::{LiveClearance, StepOutcome, verdict_json};
+use crate::clearance_live::{LiveClearance, StepOutcome};
 use crate::end_watch::{EndWatch, Verdict};
 use crate::error::SessionError;
 use crate::event_log::{
-    bus_event_json, event_json, operator_json, overrun_json, runtime_error_json,
+    bus_event_json, event_json, operator_json, overrun_json, runtime_error_json, verdict_json,
 };
 use crate::results::Results;
 

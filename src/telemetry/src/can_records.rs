@@ -16,31 +16,49 @@ pub enum RecordError {
     Frame { index: usize, what: String },
 }
 
+/// One `/can/rx` or `/can/tx` message as written per tick (v3 and v4: once unpacked from
+/// its block): the frames one control tick received or sent.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
+#[schemars(deny_unknown_fields)]
+pub struct CanFramesRecord {
+    pub frames: Vec<CanFrameRecord>,
+}
+
+/// One classic CAN frame with its own time.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
+#[schemars(deny_unknown_fields)]
+pub struct CanFrameRecord {
+    /// Arrival (rx) or send (tx) time, ns on the session's log-time clock.
+    pub time_ns: u64,
+    /// The 11-bit identifier.
+    pub id: u16,
+    /// The number of data bytes (0 to 8).
+    pub dlc: u8,
+    /// The data bytes as hex digit pairs, first byte first.
+    pub data: String,
+}
+
 /// One tick's frames as one message: `{"frames":[{"time_ns":..,"id":..,"dlc":..,"data":"hex"}]}`,
 /// each with its own arrival time.
 pub fn can_frames_json<'a>(frames: impl IntoIterator<Item = (u64, &'a RawFrame)>) -> Vec<u8> {
-    let mut s = String::with_capacity(160);
-    s.push_str("{\"frames\":[");
-    for (i, (t, f)) in frames.into_iter().enumerate() {
-        if i > 0 {
-            s.push(',');
-        }
-        push_frame(&mut s, t, f);
-    }
-    s.push_str("]}");
-    s.into_bytes()
-}
-
-fn push_frame(s: &mut String, time_ns: u64, f: &RawFrame) {
-    // Writing into a String cannot fail.
-    let _ = write!(
-        s,
-        "{{\"time_ns\":{time_ns},\"id\":{},\"dlc\":{},\"data\":\"",
-        f.id(),
-        f.len()
-    );
-    let _ = write!(s, "{}", gustrig_frames::hex::Hex(f.data()));
-    s.push_str("\"}");
+    let record = CanFramesRecord {
+        frames: frames
+            .into_iter()
+            .map(|(time_ns, f)| {
+                let mut data = String::with_capacity(2 * usize::from(f.len()));
+                // Writing into a String cannot fail.
+                let _ = write!(data, "{}", gustrig_frames::hex::Hex(f.data()));
+                CanFrameRecord {
+                    time_ns,
+                    id: f.id(),
+                    dlc: f.len(),
+                    data,
+                }
+            })
+            .collect(),
+    };
+    // Numbers and hex strings only: serialising cannot fail.
+    serde_json::to_vec(&record).unwrap_or_default()
 }
 
 #[derive(Debug, serde::Deserialize)]

@@ -116,31 +116,34 @@ impl Topic {
         }
     }
 
-    /// The per-tick record's JSON schema (for v3 block topics: the unpacked form).
+    /// The file under `schemas/` holding the topic's JSON schema (None: `/controller/log` is
+    /// Foxglove's own `foxglove.Log`, `/controller/signals` protobuf).
+    pub fn schema_file(self) -> Option<&'static str> {
+        match self {
+            Topic::CanRx | Topic::CanTx => Some("can_frames.json"),
+            Topic::Tick => Some("tick_record.json"),
+            Topic::Prediction => Some("prediction.json"),
+            Topic::Event => Some("event.json"),
+            Topic::PointResult => Some("point_result.json"),
+            Topic::ClearanceStep => Some("clearance_step.json"),
+            Topic::Log | Topic::Signals => None,
+        }
+    }
+
+    /// The per-tick record's JSON schema (for v3 block topics: the unpacked form). Generated
+    /// from the record types the runners write (`tests/schemas_generated.rs` holds these
+    /// files to them), so a schema cannot drift from its messages.
     pub fn schema(self) -> &'static str {
         match self {
-            Topic::CanRx | Topic::CanTx => {
-                r#"{"type":"object","description":"the frames one control tick received or sent","properties":{"frames":{"type":"array","items":{"type":"object","properties":{"time_ns":{"type":"integer","description":"arrival (rx) or send (tx) time"},"id":{"type":"integer"},"dlc":{"type":"integer"},"data":{"type":"string","description":"hex bytes"}},"required":["time_ns","id","dlc","data"]}}},"required":["frames"]}"#
-            }
-            Topic::Tick => {
-                r#"{"type":"object","description":"one control tick (256 Hz); SI units; values[i] and sample_age_ticks[i] are the channels of the session's channels metadata in order (root_displacement_m, midspan_flap_accel_mps2, tip_flap_accel_mps2, tip_lag_accel_mps2, body_flap_accel_mps2, gust_angle_rad)","properties":{"tick":{"type":"integer","minimum":0},"time_ns":{"type":"integer","minimum":0,"description":"tick x 3906250 ns since the session's start"},"state":{"enum":["safe","arming","armed","running","holding","aborting","latched","escalated","complete"]},"phase":{"type":"string"},"segment":{"type":"integer","minimum":0},"recording":{"type":"boolean"},"trip":{"type":["object","null"],"description":"the latched trip, with its kind under \"trip\""},"values":{"type":"array","items":{"type":"number"},"minItems":6,"maxItems":6},"sample_age_ticks":{"type":"array","items":{"type":"integer","minimum":0},"minItems":6,"maxItems":6,"description":"ticks since each channel's sample; 4294967295: no sample yet"},"saturated_mask":{"type":"integer","minimum":0,"maximum":255},"fault_mask":{"type":"integer","minimum":0,"maximum":255},"airspeed_mps":{"type":"number"},"target_airspeed_mps":{"type":"number"},"drive_speed_rev_per_s":{"type":"number"},"cylinder_angle_rad":{"type":"number"},"drive_state":{"type":"integer","minimum":0,"maximum":255},"gust_frequency_hz":{"type":"number"},"cmd_enable":{"type":"boolean"},"cmd_quick_stop":{"type":"boolean"},"cmd_speed_rev_per_s":{"type":"number"},"cmd_counter":{"type":"integer","minimum":0,"maximum":255},"frames_rx":{"type":"integer","minimum":0},"decode_errors":{"type":"integer","minimum":0},"overruns":{"type":"integer","minimum":0}},"required":["tick","time_ns","state","phase","segment","recording","trip","values","sample_age_ticks","saturated_mask","fault_mask","airspeed_mps","target_airspeed_mps","drive_speed_rev_per_s","cylinder_angle_rad","drive_state","gust_frequency_hz","cmd_enable","cmd_quick_stop","cmd_speed_rev_per_s","cmd_counter","frames_rx","decode_errors","overruns"],"additionalProperties":false}"#
-            }
-            Topic::Prediction => {
-                r#"{"type":"object","description":"the predictor's values for one tick (SI units, f32 precision), residual = measured - predicted, for the first five channels of the tick record","properties":{"tick":{"type":"integer","minimum":0},"late":{"type":"boolean"},"predicted":{"type":"array","items":{"type":"number"},"minItems":5,"maxItems":5},"residual":{"type":"array","items":{"type":"number"},"minItems":5,"maxItems":5},"gust_angle_rad":{"type":"number"}},"required":["tick","late","predicted","residual","gust_angle_rad"],"additionalProperties":false}"#
-            }
-            Topic::Event => {
-                r#"{"type":"object","description":"a supervisor event (\"event\", with its fields), an operator command (\"operator\"), a bus event (\"bus_event\"), a missed period (\"overrun\") or a clearance verdict, at its tick","properties":{"tick":{"type":"integer","minimum":0},"event":{"type":"string"},"text":{"type":"string"},"operator":{"type":"string"},"bus_event":{"type":"string"},"overrun":{"type":"boolean"},"segment":{"type":"integer","minimum":0},"step":{"type":"integer","minimum":0},"airspeed_mps":{"type":"number"}},"required":["tick"]}"#
-            }
-            Topic::PointResult => {
-                r#"{"type":"object","description":"one plan point's RMS over its record, measured and predicted, per channel (SI units)","properties":{"segment":{"type":"integer","minimum":0},"label":{"type":"string"},"samples":{"type":"integer","minimum":0},"gust_frequency_hz":{"type":"number"},"airspeed_mps":{"type":"number"},"channels":{"type":"array","items":{"type":"object","properties":{"channel":{"type":"string"},"measured_rms":{"type":"number"},"predicted_rms":{"type":"number"},"ratio":{"type":["number","null"],"description":"measured / predicted; null when the prediction is zero"}},"required":["channel","measured_rms","predicted_rms","ratio"],"additionalProperties":false}}},"required":["segment","label","samples","gust_frequency_hz","airspeed_mps","channels"],"additionalProperties":false}"#
-            }
-            Topic::ClearanceStep => CLEARANCE_STEP_SCHEMA,
+            Topic::CanRx | Topic::CanTx => include_str!("../schemas/can_frames.json"),
+            Topic::Tick => include_str!("../schemas/tick_record.json"),
+            Topic::Prediction => include_str!("../schemas/prediction.json"),
+            Topic::Event => include_str!("../schemas/event.json"),
+            Topic::PointResult => include_str!("../schemas/point_result.json"),
+            Topic::ClearanceStep => include_str!("../schemas/clearance_step.json"),
             Topic::Log => crate::foxglove_log::SCHEMA,
             // Protobuf: its descriptor is `signals::descriptor_set` of the session's channels.
             Topic::Signals => "",
         }
     }
 }
-
-/// `/clearance/step`: one line of the live flutter clearance (SI units; F in 1/s^4).
-const CLEARANCE_STEP_SCHEMA: &str = r#"{"type":"object","description":"one flutter-clearance step: the flutter pair identified from the known gust input, the Zimmerman-Weissenburger margin, the four flutter-speed estimates and the decision on the next step","properties":{"tick":{"type":"integer"},"segment":{"type":"integer"},"step":{"type":"integer"},"airspeed_mps":{"type":"number"},"dynamic_pressure_pa":{"type":"number"},"sweeps_used":{"type":"integer"},"modes":{"type":"array","items":{"type":"object","properties":{"frequency_hz":{"type":"number"},"frequency_sigma_hz":{"type":"number"},"damping_ratio":{"type":"number"},"damping_ratio_sigma":{"type":"number"}},"required":["frequency_hz","frequency_sigma_hz","damping_ratio","damping_ratio_sigma"]}},"extra_modes":{"type":"array","description":"further modes resolved in the band besides the pair (a support mode): fitted by the model update, not by the margin","items":{"type":"object","properties":{"frequency_hz":{"type":"number"},"frequency_sigma_hz":{"type":"number"},"damping_ratio":{"type":"number"},"damping_ratio_sigma":{"type":"number"}},"required":["frequency_hz","frequency_sigma_hz","damping_ratio","damping_ratio_sigma"]}},"extra_mode_rejected":{"type":["string","null"],"description":"why a fit with one more mode was not kept"},"flutter_margin":{"type":["number","null"]},"flutter_margin_sigma":{"type":["number","null"]},"identification_error":{"type":["string","null"]},"predicted_flutter_speed_mps":{"type":["number","null"]},"predicted_flutter_speed_lower_mps":{"type":["number","null"]},"no_prediction_reason":{"type":["string","null"]},"damping_trend_flutter_speed_mps":{"type":["number","null"]},"damping_trend_warning":{"type":["string","null"]},"model_flutter_speed_mps":{"type":["number","null"]},"model_update":{"type":["object","null"],"description":"the predictor's model updated to the measured modes (fourth estimate)","properties":{"model":{"type":"string"},"candidates":{"type":"array","items":{"type":"object","properties":{"model":{"type":"string"},"chi2_per_dof":{"type":"number"},"consistent":{"type":"boolean"},"flutter_speed_mps":{"type":["number","null"]},"flutter_speed_lower_mps":{"type":["number","null"]}},"required":["model","chi2_per_dof","consistent","flutter_speed_mps","flutter_speed_lower_mps"]}},"scales":{"type":"array","items":{"type":"object","properties":{"name":{"type":"string"},"scale":{"type":"number"},"scale_sigma":{"type":"number"}},"required":["name","scale","scale_sigma"]}},"chi2_per_dof":{"type":"number"},"chi2_per_dof_initial":{"type":"number"},"flutter_speed_mps":{"type":["number","null"]},"flutter_speed_sigma_mps":{"type":["number","null"]},"flutter_speed_lower_mps":{"type":["number","null"]},"trip_damping_speed_mps":{"type":["number","null"]},"trip_damping_speed_lower_mps":{"type":["number","null"]},"evaluations":{"type":"integer"}},"required":["model","candidates","scales","chi2_per_dof","chi2_per_dof_initial","flutter_speed_mps","flutter_speed_sigma_mps","flutter_speed_lower_mps","trip_damping_speed_mps","trip_damping_speed_lower_mps","evaluations"]},"model_update_error":{"type":["string","null"]},"decision":{"type":"object","properties":{"action":{"enum":["step","ask","stop","trip"]},"next_airspeed_mps":{"type":["number","null"]},"stop":{"enum":["margin_rule","max_airspeed","no_identification",null]},"speed_limit_mps":{"type":["number","null"]},"reason":{"type":"string"}},"required":["action","next_airspeed_mps","stop","speed_limit_mps","reason"]}},"required":["tick","segment","step","airspeed_mps","dynamic_pressure_pa","sweeps_used","modes","extra_modes","extra_mode_rejected","flutter_margin","flutter_margin_sigma","identification_error","predicted_flutter_speed_mps","predicted_flutter_speed_lower_mps","no_prediction_reason","damping_trend_flutter_speed_mps","damping_trend_warning","model_flutter_speed_mps","model_update","model_update_error","decision"]}"#;

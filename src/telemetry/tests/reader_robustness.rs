@@ -16,7 +16,8 @@ use gustrig_telemetry::{
 const PER_TOPIC: u64 = 8;
 const MESSAGES: u64 = PER_TOPIC * Topic::ALL.len() as u64;
 
-/// A session in miniature: every topic, two attachments, the session metadata, a summary.
+/// A session in miniature: every topic, two attachments, the session metadata, a summary
+/// (most of its bytes are the topics' generated JSON schemas).
 /// `tag` keeps the files of tests running in parallel apart.
 fn small_session(tag: &str) -> Vec<u8> {
     let dir = std::env::temp_dir().join(format!("gustrig-robust-{}", std::process::id()));
@@ -44,7 +45,7 @@ fn small_session(tag: &str) -> Vec<u8> {
     w.finish().expect("finish");
     let bytes = std::fs::read(&path).expect("read back");
     assert!(
-        (2_000..16_000).contains(&bytes.len()),
+        (2_000..48_000).contains(&bytes.len()),
         "the session should be a few KB, is {} bytes",
         bytes.len()
     );
