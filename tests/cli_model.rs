@@ -191,3 +191,47 @@ fn bad_input_exits_2_with_a_named_reason() {
     );
     assert_eq!(gustrig(&["modes", "--help"]).status.code(), Some(0));
 }
+
+/// `bench model --reference-data` writes what the numpy reference reads (the right-hand
+/// side's data, a start state and the state 2048 steps on), and never over an existing file.
+#[test]
+fn bench_writes_the_numpy_references_data_and_never_over_a_file() {
+    let dir = std::env::temp_dir().join(format!("gustrig-ref-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let file = dir.join("ref.json");
+    let _ = std::fs::remove_file(&file);
+    let path = file.to_str().expect("utf-8 path");
+    let args = [
+        "bench",
+        "model",
+        "--seconds",
+        "1",
+        "--json",
+        "--reference-data",
+        path,
+    ];
+    let bench = json_of(&gustrig(&args));
+    let doc: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&file).expect("written")).expect("JSON");
+    let rhs = &doc["rhs"];
+    let (n, na) = (rhs["n"].as_u64(), rhs["na"].as_u64());
+    assert_eq!((n, na), (Some(6), Some(10)), "the paper configuration");
+    // q, q_dot and seven aerodynamic states per strip, at the start and 2048 steps on.
+    assert_eq!(rhs["x"].as_array().map(Vec::len), Some(82));
+    assert_eq!(doc["x_end"].as_array().map(Vec::len), Some(82));
+    assert_eq!(doc["steps"], 2048);
+    assert_ne!(rhs["x"], doc["x_end"], "the state moved");
+    assert_eq!(rhs["strip_cols"].as_array().map(Vec::len), Some(60));
+    assert_eq!(rhs["gust"]["frequency_hz"], 12.5);
+    assert_eq!(doc["rust_ns_per_step"], bench["ns_per_step"]);
+    let before = std::fs::read(&file).expect("read");
+    let again = gustrig(&args);
+    assert_eq!(again.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("exists"));
+    assert_eq!(
+        std::fs::read(&file).expect("read"),
+        before,
+        "left as it was"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

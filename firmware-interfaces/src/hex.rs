@@ -67,6 +67,19 @@ impl fmt::Display for HexError {
     }
 }
 
+/// Writes `bytes` as upper-case digit pairs into `out` (two digits per byte, as [`Hex`]
+/// displays them) and returns the digits written; bytes that do not fit are left out.
+pub fn encode(bytes: &[u8], out: &mut [u8]) -> usize {
+    const DIGITS: &[u8; 16] = b"0123456789ABCDEF";
+    let mut n = 0;
+    for (b, pair) in bytes.iter().zip(out.chunks_exact_mut(2)) {
+        pair[0] = DIGITS[usize::from(b >> 4)];
+        pair[1] = DIGITS[usize::from(b & 0x0F)];
+        n += 2;
+    }
+    n
+}
+
 /// Decodes hex digit pairs into `out`; returns the number of bytes written.
 pub fn decode(text: &[u8], out: &mut [u8]) -> Result<usize, HexError> {
     if let Some(index) = text.iter().position(|&b| digit_value(b).is_none()) {
@@ -102,6 +115,14 @@ mod tests {
     fn known_values_and_errors() {
         assert_eq!(format!("{}", Hex(&[0x0A, 0xFF, 0x00])), "0AFF00");
         assert_eq!(format!("{}", Hex(&[])), "");
+        let mut text = [0u8; 16];
+        assert_eq!(encode(&[0x0A, 0xFF, 0x00], &mut text), 6);
+        assert_eq!(&text[..6], b"0AFF00");
+        assert_eq!(
+            encode(&[1, 2, 3], &mut text[..4]),
+            4,
+            "what does not fit is left out"
+        );
         let mut out = [0u8; 8];
         assert_eq!(decode(b"0aFf", &mut out), Ok(2));
         assert_eq!(&out[..2], &[0x0A, 0xFF]);
@@ -125,6 +146,9 @@ mod tests {
             let mut out = [0u8; 8];
             let n = decode(text.as_bytes(), &mut out).expect("own output decodes");
             prop_assert_eq!(&out[..n], &data[..]);
+            let mut buf = [0u8; 16];
+            let k = encode(&data, &mut buf);
+            prop_assert_eq!(&buf[..k], text.as_bytes(), "encode writes what Hex displays");
             let lower = text.to_lowercase();
             let n = decode(lower.as_bytes(), &mut out).expect("lower case decodes");
             prop_assert_eq!(&out[..n], &data[..]);

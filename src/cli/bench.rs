@@ -20,6 +20,17 @@ pub enum BenchCommand {
         /// Simulated seconds per repetition.
         #[arg(long = "seconds", default_value_t = 60.0)]
         seconds: f64,
+        /// Tunnel airspeed (the paper's 18.5 m/s by default).
+        #[arg(long, value_name = "M_PER_S", default_value_t = 18.5)]
+        airspeed_mps: f64,
+        /// Root pitch: past about 9 degrees the strips stall and the ONERA stall states run.
+        #[arg(long, value_name = "DEG", default_value_t = 0.0)]
+        root_pitch_deg: f64,
+        /// Also write the right-hand side's data, a start state, the state 2048 steps on and
+        /// the measured ns per step, for `tools/model_numpy_reference.py` (the same equations
+        /// in numpy: its cost and its trajectory against this build's, in one run).
+        #[arg(long, value_name = "FILE.json")]
+        reference_data: Option<PathBuf>,
         #[arg(long)]
         json: bool,
     },
@@ -61,7 +72,19 @@ pub enum BenchCommand {
 
 pub fn run(c: BenchCommand) -> CmdResult {
     match c {
-        BenchCommand::Model { seconds, json } => model(seconds, json),
+        BenchCommand::Model {
+            seconds,
+            airspeed_mps,
+            root_pitch_deg,
+            reference_data,
+            json,
+        } => {
+            let flow = Flow {
+                airspeed_mps,
+                theta0_rad: root_pitch_deg.to_radians(),
+            };
+            model(seconds, flow, reference_data.as_deref(), json)
+        }
         BenchCommand::Study { rig, threads, json } => crate::study::bench(&rig, threads, json),
         BenchCommand::Step {
             session,
@@ -192,13 +215,17 @@ fn step(session: &std::path::Path, repeat: u32, as_json: bool) -> CmdResult {
     Ok(())
 }
 
-fn model(seconds: f64, as_json: bool) -> CmdResult {
+/// Steps the numpy reference integrates from the exported state (one simulated second).
+const REFERENCE_STEPS: u64 = 2048;
+
+fn model(
+    seconds: f64,
+    flow: Flow,
+    reference: Option<&std::path::Path>,
+    as_json: bool,
+) -> CmdResult {
     let p = ModelParams::duke_hale();
     let dt = p.dt_s;
-    let flow = Flow {
-        airspeed_mps: 18.5,
-        theta0_rad: 0.0,
-    };
     let gust = GustInput::uniform(GustSignal::Harmonic {
         frequency_hz: 12.5,
         a1_rad: 1.26f64.to_radians(),
@@ -211,6 +238,27 @@ fn model(seconds: f64, as_json: bool) -> CmdResult {
     for _ in 0..2048 {
         m.step().map_err(model_error)?;
     }
+    // The reference's start and end states, taken before the timing so the file exists
+    // even if the timing is interrupted.
+    let reference_start = match reference {
+        Some(path) => {
+            if path.exists() {
+                return Err(crate::exit::bad_input(anyhow::anyhow!(
+                    "{}: exists; the reference data is never written over a file",
+                    path.display()
+                )));
+            }
+            let data = m.rhs_data().ok_or_else(|| {
+                crate::exit::bad_input(anyhow::anyhow!("the reference needs a harmonic gust"))
+            })?;
+            let mut end = m.clone();
+            for _ in 0..REFERENCE_STEPS {
+                end.step().map_err(model_error)?;
+            }
+            Some((path, data, end.state().to_vec()))
+        }
+        None => None,
+    };
     let mut best = f64::INFINITY;
     for _ in 0..3 {
         let t0 = Instant::now();
@@ -224,6 +272,18 @@ fn model(seconds: f64, as_json: bool) -> CmdResult {
     }
     let sps = steps as f64 / best;
     let rtf = sps * dt;
+    if let Some((path, data, x_end)) = reference_start {
+        let doc = json!({
+            "rhs": data,
+            "steps": REFERENCE_STEPS,
+            "x_end": x_end,
+            "rust_ns_per_step": 1e9 / sps,
+        });
+        use std::io::Write as _;
+        std::fs::File::create_new(path)
+            .and_then(|mut f| f.write_all(doc.to_string().as_bytes()))
+            .map_err(|e| crate::exit::runtime(anyhow::anyhow!("{}: {e}", path.display())))?;
+    }
     if as_json {
         println!(
             "{}",

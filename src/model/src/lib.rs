@@ -33,4 +33,4 @@ pub use modes::ModeKind;
 pub use numerics::{NUMERICS_REVISION, numerics_identity};
 pub use params::{DampingModel, InertiaAssignment, ModelParams};
 pub use statics::{StaticSolution, static_equilibrium};
-pub use system::{Flow, Model, SensorOutputs, Snapshot};
+pub use system::{Flow, HarmonicGust, Model, RhsData, SensorOutputs, Snapshot};

@@ -6,7 +6,9 @@
 
 use nalgebra::DMatrix;
 
+mod export;
 mod rhs;
+pub use export::{HarmonicGust, RhsData};
 use rhs::{Scratch, rhs};
 
 use crate::error::ModelError;

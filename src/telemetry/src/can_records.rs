@@ -3,8 +3,6 @@
 //! header, more than a CAN frame); v1 wrote one message per frame. Runs write them through
 //! [`can_frames_json`]; every reader goes through [`decode_can`], which takes both.
 
-use std::fmt::Write as _;
-
 use gustrig_frames::RawFrame;
 use thiserror::Error;
 
@@ -34,31 +32,63 @@ pub struct CanFrameRecord {
     pub id: u16,
     /// The number of data bytes (0 to 8).
     pub dlc: u8,
-    /// The data bytes as hex digit pairs, first byte first.
-    pub data: String,
+    /// The data bytes as upper-case hex digit pairs, first byte first.
+    #[schemars(with = "String")]
+    pub data: HexData,
+}
+
+/// Up to eight bytes as hex digits, held inline: replay unpacks some 300 000 ticks of frames
+/// per ten minutes through these records, so they must not allocate per frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct HexData {
+    digits: [u8; 16],
+    len: u8,
+}
+
+impl HexData {
+    pub fn new(bytes: &[u8]) -> Self {
+        let mut digits = [0u8; 16];
+        let len = gustrig_frames::hex::encode(bytes, &mut digits) as u8;
+        Self { digits, len }
+    }
+
+    pub fn as_str(&self) -> &str {
+        // Only ASCII hex digits are ever written.
+        std::str::from_utf8(&self.digits[..usize::from(self.len)]).unwrap_or_default()
+    }
+}
+
+impl serde::Serialize for HexData {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.as_str())
+    }
 }
 
 /// One tick's frames as one message: `{"frames":[{"time_ns":..,"id":..,"dlc":..,"data":"hex"}]}`,
-/// each with its own arrival time.
+/// each with its own arrival time: a [`CanFramesRecord`], written directly. Replay unpacks
+/// every tick of a session through this, and serde's writer with its per-string escaping
+/// scan and a record Vec per tick cost it 5 %; `tests/schemas_match_types.rs` and the unit
+/// test below hold the bytes to the record's serde form.
 pub fn can_frames_json<'a>(frames: impl IntoIterator<Item = (u64, &'a RawFrame)>) -> Vec<u8> {
-    let record = CanFramesRecord {
-        frames: frames
-            .into_iter()
-            .map(|(time_ns, f)| {
-                let mut data = String::with_capacity(2 * usize::from(f.len()));
-                // Writing into a String cannot fail.
-                let _ = write!(data, "{}", gustrig_frames::hex::Hex(f.data()));
-                CanFrameRecord {
-                    time_ns,
-                    id: f.id(),
-                    dlc: f.len(),
-                    data,
-                }
-            })
-            .collect(),
-    };
-    // Numbers and hex strings only: serialising cannot fail.
-    serde_json::to_vec(&record).unwrap_or_default()
+    let mut out = Vec::with_capacity(160);
+    out.extend_from_slice(b"{\"frames\":[");
+    let mut num = itoa::Buffer::new();
+    for (i, (time_ns, f)) in frames.into_iter().enumerate() {
+        if i > 0 {
+            out.push(b',');
+        }
+        out.extend_from_slice(b"{\"time_ns\":");
+        out.extend_from_slice(num.format(time_ns).as_bytes());
+        out.extend_from_slice(b",\"id\":");
+        out.extend_from_slice(num.format(f.id()).as_bytes());
+        out.extend_from_slice(b",\"dlc\":");
+        out.extend_from_slice(num.format(f.len()).as_bytes());
+        out.extend_from_slice(b",\"data\":\"");
+        out.extend_from_slice(HexData::new(f.data()).as_str().as_bytes());
+        out.extend_from_slice(b"\"}");
+    }
+    out.extend_from_slice(b"]}");
+    out
 }
 
 #[derive(Debug, serde::Deserialize)]
@@ -135,6 +165,36 @@ mod tests {
         fn any_bytes_decode_or_fail_cleanly(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
             let _ = decode_can(&bytes);
         }
+    }
+
+    #[test]
+    fn written_bytes_are_the_records_serde_form() {
+        let frames = [
+            RawFrame::new(0x181, &[0xAB, 0x01]).expect("frame"),
+            RawFrame::new(0x7FF, &[]).expect("frame"),
+            RawFrame::new(0x080, &[1, 2, 3, 4, 5, 6, 7, 0xFF]).expect("frame"),
+        ];
+        let timed: Vec<(u64, &RawFrame)> = frames
+            .iter()
+            .enumerate()
+            .map(|(i, f)| (u64::MAX - i as u64, f))
+            .collect();
+        let record = CanFramesRecord {
+            frames: timed
+                .iter()
+                .map(|(t, f)| CanFrameRecord {
+                    time_ns: *t,
+                    id: f.id(),
+                    dlc: f.len(),
+                    data: HexData::new(f.data()),
+                })
+                .collect(),
+        };
+        assert_eq!(
+            can_frames_json(timed.iter().copied()),
+            serde_json::to_vec(&record).expect("json")
+        );
+        assert_eq!(can_frames_json(std::iter::empty()), br#"{"frames":[]}"#);
     }
 
     #[test]

@@ -20,7 +20,9 @@ pub mod utc;
 pub mod wire;
 pub mod writer;
 
-pub use can_records::{CanFrameRecord, CanFramesRecord, RecordError, can_frames_json, decode_can};
+pub use can_records::{
+    CanFrameRecord, CanFramesRecord, HexData, RecordError, can_frames_json, decode_can,
+};
 pub use columns::{BLOCK_SCHEMA_NAME, Block, BlockError, Column, Encoding};
 pub use live_tap::{LiveChannel, LiveTap};
 pub use logger::{LogItem, Logger, LoggerHandle};
