@@ -115,6 +115,22 @@ fn near(got: f64, want: f64, rel: f64) -> bool {
     (got - want).abs() <= rel * want.abs()
 }
 
+/// Relative tolerance of our own numbers: the studies are deterministic, so a pinned value
+/// moves only when the model or the analysis does (EXPERIMENTS.md's tables are held to the
+/// model by `experiments_numbers.rs`; these hold what the tests below compare with the paper).
+const PINNED: f64 = 1e-6;
+
+/// `ours_value` of `prefix`, asserted equal to our pinned number.
+fn pinned(summary: &Value, prefix: &str, want: f64) -> f64 {
+    let got = ours(summary, prefix);
+    assert!(
+        near(got, want, PINNED),
+        "`{prefix}`: {got:.9}, pinned at {want:.9}: the model or the analysis changed; \
+         update the pin and EXPERIMENTS.md together"
+    );
+    got
+}
+
 /// Column `name` of a CSV as numbers.
 fn column(header: &[String], rows: &[Vec<String>], name: &str) -> Vec<f64> {
     let i = header
@@ -151,37 +167,45 @@ fn harmonic_frf_soft_support_has_the_papers_resonances() {
     // heavy aerodynamic damping moves the displacement peak below the in-vacuo 1.25 Hz).
     // Read per unit gust angle: the calibration's gust grows with frequency and pushes the
     // RMS peak itself up (to ~1.3 Hz), which the next check bounds.
-    let per_gust = ours(&v, "root displacement per unit gust angle");
+    let per_gust = pinned(&v, "root displacement per unit gust angle", 1.052371343601);
     assert!(
         near(per_gust, 1.06, 0.15),
         "root per-gust peak {per_gust} Hz"
     );
-    let rms_peak = ours(&v, "root displacement resonance");
+    let rms_peak = pinned(&v, "root displacement resonance", 1.289889893172);
     assert!(
         (1.0..=1.6).contains(&rms_peak),
         "root RMS peak {rms_peak} Hz"
     );
     // Mid-span and tip flap acceleration at 25 Hz: 4 % is one grid step of 1 Hz (the
     // parabolic vertex is within it); the spec's model gives 25.05-25.4 Hz.
-    for q in [
-        "mid-span flap acceleration main",
-        "tip flap acceleration main",
+    for (q, pin) in [
+        ("mid-span flap acceleration main", 25.226745690366),
+        ("tip flap acceleration main", 25.025821867532),
     ] {
-        let f = ours(&v, q);
+        let f = pinned(&v, q, pin);
         assert!(near(f, 25.0, 0.04), "{q}: {f} Hz");
     }
     // "The rms amplitude at midspan is larger than the amplitude at the wing tip."
-    let ratio = ours(&v, "mid-span over tip");
+    let ratio = pinned(&v, "mid-span over tip", 2.099479747272);
     assert!(ratio > 1.0, "mid-span/tip {ratio}");
     // Twist at 30.5 Hz: the one-mode torsion basis puts the mode at 30.9 Hz (spec §9.2); 3 %.
-    let twist = ours(&v, "tip twist main");
+    let twist = pinned(&v, "tip twist main", 30.088828043002);
     assert!(near(twist, 30.5, 0.03), "twist {twist} Hz");
     // Lag at 8 Hz (the 16 Hz lag response to an 8 Hz gust): 5 %. Near 16 Hz this model has
     // two lag peaks of about equal height, the lag mode at 16 Hz and 15 Hz where the gust's
     // second harmonic (30 Hz) meets the torsion mode, so the largest in 12-20 Hz is within
     // 7 % of the paper's 16 Hz and one of the peaks within 3 %.
-    let lag1 = ours(&v, "tip lag acceleration: largest resonance below 12 Hz");
-    let lag2 = ours(&v, "tip lag acceleration: largest resonance in 12-20 Hz");
+    let lag1 = pinned(
+        &v,
+        "tip lag acceleration: largest resonance below 12 Hz",
+        8.022751809752,
+    );
+    let lag2 = pinned(
+        &v,
+        "tip lag acceleration: largest resonance in 12-20 Hz",
+        14.977508827220,
+    );
     assert!(near(lag1, 8.0, 0.05), "lag peak below 12 Hz: {lag1} Hz");
     assert!(near(lag2, 16.0, 0.07), "lag peak in 12-20 Hz: {lag2} Hz");
     let lag_peaks = v["findings"]["rms_peaks"]["tip_lag_accel_mps2"]
@@ -213,12 +237,14 @@ fn harmonic_frf_stiff_support_has_two_root_peaks() {
     let mut args = vec!["--support", "l-9.7cm", "--frequency-list-hz", &list];
     args.extend_from_slice(&SHORT);
     let v = study("harmonic-frf", &out, &args);
-    // 6.5 Hz within the spec's +-15 % (its model: 7.35 Hz, an unexplained 13 %, §9.3).
-    let rigid = ours(&v, "largest root displacement peak");
-    assert!(near(rigid, 6.5, 0.15), "rigid-body root peak {rigid} Hz");
-    // 3 Hz, the wing's first flap mode (in vacuo 3.02 Hz); 10 %.
-    let wing = ours(&v, "second root displacement peak");
-    assert!(near(wing, 3.0, 0.10), "wing flap root peak {wing} Hz");
+    // The paper's 6.5 Hz: ours is 12.8 % above, as the spec's own model is (7.35 Hz, +13 %,
+    // §9.3; EXPERIMENTS.md, Fig. 15: an extra ~0.07 kg at the root or a softer effective kr
+    // would be needed). Held to 13 % so that a model moving further from the paper fails.
+    let rigid = pinned(&v, "largest root displacement peak", 7.329715607637);
+    assert!(near(rigid, 6.5, 0.13), "rigid-body root peak {rigid} Hz");
+    // 3 Hz, the wing's first flap mode (in vacuo 3.02 Hz): ours is 2.4 % below; 3 %.
+    let wing = pinned(&v, "second root displacement peak", 2.926663193732);
+    assert!(near(wing, 3.0, 0.03), "wing flap root peak {wing} Hz");
     let peaks = v["findings"]["rms_peaks"]["root_displacement_m"]
         .as_array()
         .expect("root peaks");
@@ -242,12 +268,21 @@ fn frequencies_vs_kr_only_the_first_two_flap_modes_move() {
             assert!(spread < 0.01, "mode {} spread {spread}", i + 1);
         }
     }
-    // 3 % on the kr-independent modes (the model's Ritz truncation, spec §9.2) and 5 % on
-    // the second flap mode against the paper's measured FFT peak.
-    assert!(near(ours(&v, "first lag"), 15.7, 0.03));
-    assert!(near(ours(&v, "kr-independent flap"), 24.7, 0.03));
-    assert!(near(ours(&v, "first torsion"), 30.5, 0.03));
-    assert!(near(ours(&v, "second flap"), 3.73, 0.05));
+    // Against the paper: 2 % on the kr-independent modes (ours are 1.4-1.9 % high, the
+    // model's Ritz truncation, spec §9.2) and 3 % on the second flap mode against the paper's
+    // measured FFT peak (ours +2.6 %).
+    for (q, pin, paper, tol) in [
+        ("first lag", 16.004154270754, 15.7, 0.02),
+        ("kr-independent flap", 25.059949765780, 24.7, 0.02),
+        ("first torsion", 30.916663323895, 30.5, 0.02),
+        ("second flap", 3.828737883407, 3.73, 0.03),
+    ] {
+        let f = pinned(&v, q, pin);
+        assert!(
+            near(f, paper, tol),
+            "{q}: {f} Hz against the paper's {paper}"
+        );
+    }
     let (h, rows) = read_csv(&out.join("frequencies_vs_kr.csv"));
     // The rig's five supports plus the grid points that are not on them.
     assert!(rows.len() >= 7, "{} kr rows", rows.len());
@@ -286,7 +321,7 @@ fn static_vs_kr_falls_with_stiffness() {
         assert!(near(b / a, 2.0, 0.10), "2 deg / 1 deg = {}", b / a);
     }
     // "Beyond the structural constraint range": more than the rig's 0.04 m trip limit.
-    let big = ours(&v, "root displacement at theta0 = 2 deg");
+    let big = pinned(&v, "root displacement at theta0 = 2 deg", 0.049544313342);
     assert!(big > 0.04, "{big} m");
 }
 
@@ -312,8 +347,29 @@ fn flutter_vs_kr_is_flap_torsion_and_insensitive_to_kr() {
     let u = column(&h, &rows, "flutter_speed_mps");
     let f = column(&h, &rows, "flutter_frequency_hz");
     assert_eq!(u.len(), 4, "flutter found in every case");
-    // The spec's 39.8 m/s with paper-literal damping, 10 % (same tolerance as the model test).
-    assert!(u.iter().all(|x| near(*x, 39.8, 0.10)), "{u:?}");
+    // (kr, theta0) = (22.8, 0), (487.9, 0), (22.8, 2 deg), (487.9, 2 deg).
+    let pins_u = [
+        38.87091064453125,
+        38.85455322265625,
+        40.34332275390625,
+        40.21173095703125,
+    ];
+    let pins_f = [
+        27.698042752656,
+        27.720240928942,
+        28.832481128383,
+        28.813782961906,
+    ];
+    for (got, want) in u.iter().zip(pins_u).chain(f.iter().zip(pins_f)) {
+        assert!(
+            near(*got, want, PINNED),
+            "{got}, pinned at {want}: {u:?} {f:?}"
+        );
+    }
+    // The paper gives no flutter speed; the spec's model has 39.8 m/s with paper-literal
+    // damping. Ours are 2.4 % below it at theta0 = 0 and 1.4 % above at 2 deg
+    // (EXPERIMENTS.md, Fig. 6): held to 3 %.
+    assert!(u.iter().all(|x| near(*x, 39.8, 0.03)), "{u:?}");
     // Between the third flap (25.1 Hz) and the torsion (30.9 Hz) frequencies.
     assert!(f.iter().all(|x| (25.0..=31.0).contains(x)), "{f:?}");
     for p in v["findings"]["theta0"].as_array().expect("theta0") {
@@ -330,11 +386,20 @@ fn nonlinearity_matters_for_lag_only() {
     let mut args = vec!["--frequency-list-hz", "8,14,15,16,17,24,25,26"];
     args.extend_from_slice(&SHORT);
     let v = study("nonlinearity", &out, &args);
-    let mid = ours(&v, "effect of the structural nonlinearity on the mid-span");
-    let twist = ours(&v, "effect of the structural nonlinearity on the tip twist");
-    let lag = ours(
+    let mid = pinned(
+        &v,
+        "effect of the structural nonlinearity on the mid-span",
+        0.001539892896,
+    );
+    let twist = pinned(
+        &v,
+        "effect of the structural nonlinearity on the tip twist",
+        0.011731337772,
+    );
+    let lag = pinned(
         &v,
         "effect of the structural nonlinearity on the tip lag response near",
+        0.559299244725,
     );
     // "Very small" taken as under 1 % (flap) and 5 % (twist); "significant" as over 20 %.
     assert!(mid < 0.01, "mid-span {mid}");
@@ -385,17 +450,54 @@ fn sweep_psd_peaks() {
         &out,
         &["--settle-periods", "1", "--record-periods", "3"],
     );
-    // The paper's 1.5 Hz within two 0.25 Hz PSD bins.
-    let root = ours(&v, "root displacement PSD maximum");
-    assert!((root - 1.5).abs() <= 0.5, "root PSD peak {root} Hz");
-    // 25 Hz within four bins (the flap resonance at 25 m/s, spec §9.6: 25.05-25.4 Hz).
-    let mid = ours(&v, "mid-span flap acceleration PSD maximum, kr = 22.7625");
-    assert!((mid - 25.0).abs() <= 1.0, "mid-span PSD peak {mid} Hz");
+    // The paper's 1.5 Hz: ours is one 0.25 Hz PSD bin below.
+    let root = pinned(&v, "root displacement PSD maximum", 1.25);
+    assert!((root - 1.5).abs() <= 0.25, "root PSD peak {root} Hz");
+    // ~25 Hz (the flap resonance at 25 m/s, spec §9.6: 25.05-25.4 Hz): the tip within one
+    // bin at both supports, the soft support's mid-span within two.
+    let mid = pinned(
+        &v,
+        "mid-span flap acceleration PSD maximum, kr = 22.7625",
+        25.5,
+    );
+    assert!((mid - 25.0).abs() <= 0.5, "mid-span PSD peak {mid} Hz");
     for kr in ["22.7625", "487.925"] {
-        let tip = ours(&v, &format!("tip flap acceleration PSD maximum, kr = {kr}"));
-        assert!((tip - 25.0).abs() <= 1.0, "kr {kr}: tip PSD peak {tip} Hz");
+        let q = format!("tip flap acceleration PSD maximum, kr = {kr}");
+        let tip = pinned(&v, &q, 25.0);
+        assert!((tip - 25.0).abs() <= 0.25, "kr {kr}: tip PSD peak {tip} Hz");
     }
+    // The stiff support's mid-span PSD has twin peaks at 25.5 and 29.5 Hz, within 2 % of each
+    // other at both supports (EXPERIMENTS.md, Figs. 20-25); at kr = 487.9 the 29.5 Hz one is
+    // the higher, so its maximum is not the paper's ~25 Hz, but a peak there is.
+    let stiff = pinned(
+        &v,
+        "mid-span flap acceleration PSD maximum, kr = 487.925",
+        29.5,
+    );
+    assert_eq!(stiff, 29.5);
     let (h, rows) = read_csv(&out.join("sweep_psd.csv"));
+    let freq = column(&h, &rows, "frequency_hz");
+    for kr in ["22.7625", "487.925"] {
+        let psd = column(
+            &h,
+            &rows,
+            &format!("midspan_flap_accel_psd_kr{kr}_mps2_sq_per_hz"),
+        );
+        let at = |f: f64| psd[freq.iter().position(|x| *x == f).expect("bin")];
+        let top = psd.iter().cloned().fold(0.0, f64::max);
+        for twin in [25.5, 29.5] {
+            let i = freq.iter().position(|x| *x == twin).expect("bin");
+            assert!(
+                psd[i] > psd[i - 1] && psd[i] > psd[i + 1],
+                "kr {kr}: no mid-span PSD peak at {twin} Hz"
+            );
+            assert!(
+                at(twin) >= 0.98 * top,
+                "kr {kr}: {twin} Hz peak {} of {top}",
+                at(twin)
+            );
+        }
+    }
     // One-sided bins of a 1024-point (4 s) segment: 0 .. 128 Hz in 0.25 Hz steps.
     assert_eq!(rows.len(), 513);
     assert_eq!(h.len(), 2 + 2 * gustrig_study::CHANNELS.len());
@@ -419,8 +521,9 @@ fn rms_vs_kr_trends() {
     assert!(root[..4].windows(2).all(|w| w[1] < w[0]), "{root:?}");
     assert!(root[0] > root[4], "{root:?}");
     // "Almost constant": under 2 % spread over Table 2.
-    assert!(ours(&v, "mid-span flap acceleration RMS vs kr") < 0.02);
-    assert!(ours(&v, "tip flap acceleration RMS vs kr") < 0.02);
+    let mid = pinned(&v, "mid-span flap acceleration RMS vs kr", 0.003492439553);
+    let tip = pinned(&v, "tip flap acceleration RMS vs kr", 0.001798595542);
+    assert!(mid < 0.02 && tip < 0.02, "{mid} {tip}");
 }
 
 fn files_of(dir: &Path) -> Vec<PathBuf> {

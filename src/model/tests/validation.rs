@@ -203,11 +203,25 @@ fn harmonic_gust_response_frequencies() {
         a2_nl > 10.0 * a2_lin.max(1e-12),
         "2f lag line: nonlinear {a2_nl:e} vs linear {a2_lin:e}"
     );
-    assert!(rms(&mid) > 0.1, "midspan response rms {}", rms(&mid));
+    // Our own numbers, deterministic: the 2f lag line (its linear counterpart is 5.6e-9,
+    // rounding) and the mid-span flap acceleration RMS.
+    let pinned = |what: &str, got: f64, want: f64| {
+        assert!(
+            (got - want).abs() <= 1e-6 * want.abs(),
+            "{what}: {got:.12e}, pinned at {want:.12e}"
+        );
+    };
+    pinned("2f lag line, m/s^2", a2_nl, 1.5778563887399115);
+    pinned(
+        "mid-span flap acceleration RMS, m/s^2",
+        rms(&mid),
+        1.143792951446,
+    );
 }
 
 /// With `paper` damping flutter is the flap-3/torsion coupling near 39.8 m/s and 27.7 Hz
-/// (spec §9.6); tolerance 10 % on speed, 2 Hz on frequency.
+/// (spec §9.6). Ours is pinned (38.8709 m/s at 27.698 Hz, EXPERIMENTS.md "Tip body volume"),
+/// and held to the spec's within 3 % and 0.5 Hz: it is 2.3 % below and 0.002 Hz off.
 #[test]
 fn flutter_with_paper_damping_is_flap_torsion() {
     let mut p = params_at(22.7625);
@@ -215,20 +229,27 @@ fn flutter_with_paper_damping_is_flap_torsion() {
     let r = flutter_sweep(&p, 0.0, 20.0, 60.0, 2.0).expect("sweep");
     let uf = r.flutter_speed_mps.expect("flutter found");
     let ff = r.flutter_frequency_hz.expect("frequency");
-    assert!((uf - 39.8).abs() / 39.8 < 0.10, "U_F {uf}");
-    assert!((ff - 27.7).abs() < 2.0, "f_F {ff}");
+    assert!((uf - 38.870910644531).abs() < 1e-6, "U_F {uf:.12}");
+    assert!((ff - 27.698042752656).abs() < 1e-6, "f_F {ff:.12}");
+    assert!((uf - 39.8).abs() / 39.8 < 0.03, "U_F {uf}");
+    assert!((ff - 27.7).abs() < 0.5, "f_F {ff}");
+    // Flap 89 %, lag nil, torsion 11 % of the flutter mode's energy.
     let e = r.flutter_mode_energy_fractions.expect("fractions");
-    assert!(e[0] > 0.1 && e[2] > 0.1, "flap/torsion shares {e:?}");
+    assert!((e[0] - 0.8908178454783909).abs() < 1e-6, "{e:?}");
+    assert!(e[1] < 1e-12, "{e:?}");
+    assert!((e[2] - 0.10918215452160905).abs() < 1e-6, "{e:?}");
 }
 
 /// At theta0 = 2 deg the static deflection is large near the flutter speed and the statics
 /// fail just past it: the sweep must still find the crossing with a 1 m/s step rather than
-/// report a divergence (it is at 40.2 m/s with a 0.25 m/s step; 2 % tolerance).
+/// report a divergence (it is at 40.2 m/s with a 0.25 m/s step; 2 % tolerance; ours at the
+/// 1 m/s step is pinned at 40.2116 m/s).
 #[test]
 fn flutter_at_large_static_deflection_is_not_divergence() {
     let r = flutter_sweep(&params_at(487.925), 2f64.to_radians(), 30.0, 50.0, 1.0).expect("sweep");
     let uf = r.flutter_speed_mps.expect("flutter found");
     assert!((uf - 40.2).abs() / 40.2 < 0.02, "U_F {uf}");
+    assert!((uf - 40.211608886719).abs() < 1e-6, "U_F {uf:.12}");
     assert!(r.divergence_speed_mps.is_none_or(|d| d > uf));
 }
 
