@@ -30,8 +30,10 @@ pub enum PlanError {
 #[serde(deny_unknown_fields)]
 pub struct PlanFile {
     pub plan: PlanHeader,
+    /// Each point's table with where it is in the file, read into a [`Point`] one by one so
+    /// that an error names the point and its line (toml would blame the first `[[point]]`).
     #[serde(default, rename = "point")]
-    pub points: Vec<Point>,
+    pub points: Vec<toml::Spanned<toml::Table>>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -55,28 +57,72 @@ fn default_wait() -> f64 {
     60.0
 }
 
-/// Each kind lists its own `support` and `theta0_deg` rather than sharing a flattened
-/// header: serde cannot deny unknown fields through `#[serde(flatten)]`, and a misspelt key in
-/// a test plan must be an error, not a silently ignored line.
+/// One `[[point]]` of a plan: the header every kind but a hold shares, and the kind's own keys.
+/// Split by hand rather than with `#[serde(flatten)]`, which cannot deny unknown fields: a
+/// misspelt key in a test plan must be an error, not a silently ignored line.
+#[derive(Debug, Clone)]
+pub struct Point {
+    pub header: PointHeader,
+    pub kind: PointKind,
+}
+
+/// What a measuring point may set besides its kind's keys: the bi-beam support it runs on
+/// (none: the one before) and the root pitch.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PointHeader {
+    #[serde(default)]
+    pub support: Option<String>,
+    #[serde(default)]
+    pub theta0_deg: f64,
+}
+
+/// The keys of [`PointHeader`]: taken out of a point's table before its kind is read.
+const HEADER_KEYS: [&str; 2] = ["support", "theta0_deg"];
+
+impl Point {
+    /// A point from its `[[point]]` table: the header keys first, then the kind's.
+    pub fn from_table(mut table: toml::Table) -> Result<Self, String> {
+        let mut head = toml::Table::new();
+        for key in HEADER_KEYS {
+            if let Some(v) = table.remove(key) {
+                head.insert(key.to_string(), v);
+            }
+        }
+        if table.get("kind").and_then(toml::Value::as_str) == Some("hold") && !head.is_empty() {
+            let keys: Vec<&str> = head.keys().map(String::as_str).collect();
+            return Err(format!(
+                "a hold point takes no {}: it keeps the support and pitch it is in",
+                keys.join(" or ")
+            ));
+        }
+        // Without the document there is no line to show; the error then names its key.
+        let plain = |e: toml::de::Error| e.to_string().trim_end().replace('\n', " ");
+        let header = toml::Value::Table(head).try_into().map_err(plain)?;
+        let kind = toml::Value::Table(table).try_into().map_err(|e| {
+            let text = plain(e);
+            if text.starts_with("unknown field") {
+                format!("{text}, or the header's `support`, `theta0_deg`")
+            } else {
+                text
+            }
+        })?;
+        Ok(Point { header, kind })
+    }
+}
+
+/// A point's kind and its own keys.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields, tag = "kind", rename_all = "lowercase")]
-pub enum Point {
+pub enum PointKind {
     Static {
         airspeed_mps: f64,
-        #[serde(default)]
-        support: Option<String>,
-        #[serde(default)]
-        theta0_deg: f64,
         #[serde(default = "default_settle")]
         settle_s: f64,
         record_s: f64,
     },
     Harmonic {
         airspeed_mps: f64,
-        #[serde(default)]
-        support: Option<String>,
-        #[serde(default)]
-        theta0_deg: f64,
         /// Gust frequencies, dwelled in order.
         frequencies_hz: Vec<f64>,
         settle_s: f64,
@@ -84,10 +130,6 @@ pub enum Point {
     },
     Sweep {
         airspeed_mps: f64,
-        #[serde(default)]
-        support: Option<String>,
-        #[serde(default)]
-        theta0_deg: f64,
         f1_hz: f64,
         f2_hz: f64,
         period_s: f64,
@@ -99,10 +141,6 @@ pub enum Point {
     GustCalibration {
         airspeeds_mps: Vec<f64>,
         frequencies_hz: Vec<f64>,
-        #[serde(default)]
-        support: Option<String>,
-        #[serde(default)]
-        theta0_deg: f64,
         settle_s: f64,
         record_s: f64,
     },
@@ -117,10 +155,6 @@ pub enum Point {
         step_mps: f64,
         #[serde(default = "default_clearance_min_step")]
         min_step_mps: f64,
-        #[serde(default)]
-        support: Option<String>,
-        #[serde(default)]
-        theta0_deg: f64,
         f1_hz: f64,
         f2_hz: f64,
         period_s: f64,
@@ -273,8 +307,19 @@ impl TestPlan {
                 ),
             });
         }
+        let mut points = Vec::with_capacity(pf.points.len());
+        for (i, spanned) in pf.points.into_iter().enumerate() {
+            let line = 1 + text[..spanned.span().start.min(text.len())]
+                .matches('\n')
+                .count();
+            let point = Point::from_table(spanned.into_inner()).map_err(|e| PlanError::Syntax {
+                file: file.to_string(),
+                message: format!("point[{i}] (line {line}): {e}"),
+            })?;
+            points.push(point);
+        }
         let mut segments = Vec::new();
-        for (i, p) in pf.points.iter().enumerate() {
+        for (i, p) in points.iter().enumerate() {
             let check_u = |u: f64| {
                 if u.is_finite() && (0.0..=89.3).contains(&u) {
                     Ok(())
@@ -311,16 +356,20 @@ impl TestPlan {
                     ))
                 }
             };
-            match p {
-                Point::Static {
+            let PointHeader {
+                support,
+                theta0_deg,
+            } = &p.header;
+            if !matches!(p.kind, PointKind::Hold { .. }) {
+                check_theta(*theta0_deg)?;
+            }
+            match &p.kind {
+                PointKind::Static {
                     airspeed_mps,
-                    support,
-                    theta0_deg,
                     settle_s,
                     record_s,
                 } => {
                     check_u(*airspeed_mps)?;
-                    check_theta(*theta0_deg)?;
                     check_dur("settle_s", *settle_s, 0.0)?;
                     check_dur("record_s", *record_s, 1.0 / TICK_HZ)?;
                     segments.push(Segment {
@@ -336,16 +385,13 @@ impl TestPlan {
                         clearance: None,
                     });
                 }
-                Point::Harmonic {
+                PointKind::Harmonic {
                     airspeed_mps,
-                    support,
-                    theta0_deg,
                     frequencies_hz,
                     settle_s,
                     record_s,
                 } => {
                     check_u(*airspeed_mps)?;
-                    check_theta(*theta0_deg)?;
                     check_dur("settle_s", *settle_s, 0.0)?;
                     check_dur("record_s", *record_s, 1.0 / TICK_HZ)?;
                     if frequencies_hz.is_empty() {
@@ -379,17 +425,14 @@ impl TestPlan {
                         });
                     }
                 }
-                Point::Sweep {
+                PointKind::Sweep {
                     airspeed_mps,
-                    support,
-                    theta0_deg,
                     f1_hz,
                     f2_hz,
                     period_s,
                     repeats,
                 } => {
                     check_u(*airspeed_mps)?;
-                    check_theta(*theta0_deg)?;
                     check_dur("period_s", *period_s, 0.5)?;
                     for (key, f) in [("f1_hz", *f1_hz), ("f2_hz", *f2_hz)] {
                         if !(f.is_finite() && (0.0..=60.0).contains(&f)) {
@@ -421,15 +464,12 @@ impl TestPlan {
                         clearance: None,
                     });
                 }
-                Point::GustCalibration {
+                PointKind::GustCalibration {
                     airspeeds_mps,
                     frequencies_hz,
-                    support,
-                    theta0_deg,
                     settle_s,
                     record_s,
                 } => {
-                    check_theta(*theta0_deg)?;
                     check_dur("settle_s", *settle_s, 0.0)?;
                     check_dur("record_s", *record_s, 1.0)?;
                     if airspeeds_mps.is_empty() {
@@ -471,13 +511,11 @@ impl TestPlan {
                         }
                     }
                 }
-                Point::Clearance {
+                PointKind::Clearance {
                     start_airspeed_mps,
                     max_airspeed_mps,
                     step_mps,
                     min_step_mps,
-                    support,
-                    theta0_deg,
                     f1_hz,
                     f2_hz,
                     period_s,
@@ -506,7 +544,7 @@ impl TestPlan {
                         &bad,
                     )?);
                 }
-                Point::Hold { duration_s, prompt } => {
+                PointKind::Hold { duration_s, prompt } => {
                     check_dur("duration_s", *duration_s, 0.0)?;
                     segments.push(Segment {
                         point_index: i,
@@ -990,5 +1028,54 @@ repeats = 2
         )
         .expect_err("speed");
         assert!(e.to_string().contains("point[1].airspeed_mps = 250"), "{e}");
+    }
+
+    /// Every measuring kind reads the one header (support, root pitch); a bad key names its
+    /// point and line, and the header's keys are refused on a hold.
+    #[test]
+    fn one_header_for_every_kind_and_errors_name_point_and_line() {
+        let kinds = [
+            "kind = \"static\"\nairspeed_mps = 10.0\nrecord_s = 1.0",
+            "kind = \"harmonic\"\nairspeed_mps = 18.5\nfrequencies_hz = [8.0]\nsettle_s = 1.0\nrecord_s = 1.0",
+            "kind = \"sweep\"\nairspeed_mps = 25.0\nf1_hz = 1.0\nf2_hz = 30.0\nperiod_s = 4.0\nrepeats = 1",
+            "kind = \"gust_calibration\"\nairspeeds_mps = [18.5]\nfrequencies_hz = [4.0, 8.0]\nsettle_s = 1.0\nrecord_s = 1.0",
+            "kind = \"clearance\"\nstart_airspeed_mps = 20.0\nmax_airspeed_mps = 30.0\nf1_hz = 20.0\nf2_hz = 35.0\nperiod_s = 4.0",
+        ];
+        for k in kinds {
+            let t = format!(
+                "[plan]\nname = \"t\"\n[[point]]\n{k}\nsupport = \"l-9.7cm\"\ntheta0_deg = 1.5\n"
+            );
+            let p = TestPlan::from_toml_str(&t, "t.toml").unwrap_or_else(|e| panic!("{k}: {e}"));
+            for s in &p.segments {
+                if s.airspeed_mps.is_some() {
+                    assert_eq!(s.support.as_deref(), Some("l-9.7cm"), "{k}");
+                    assert_eq!(s.theta0_deg, 1.5, "{k}");
+                }
+            }
+            let e = TestPlan::from_toml_str(&t.replace("1.5", "11.0"), "t.toml")
+                .expect_err("pitch out of range");
+            assert!(
+                e.to_string().contains("point[0].theta0_deg = 11"),
+                "{k}: {e}"
+            );
+        }
+        let two = "[plan]\nname = \"t\"\n\n[[point]]\nkind = \"static\"\nairspeed_mps = 10.0\nrecord_s = 1.0\n\n[[point]]\nkind = \"static\"\nairspeed_mps = 12.0\nrecord_s = 1.0\nsuport = \"l-9.7cm\"\n";
+        let e = TestPlan::from_toml_str(two, "t.toml").expect_err("misspelt");
+        let msg = e.to_string();
+        assert!(msg.contains("point[1] (line 9)"), "{msg}");
+        assert!(msg.contains("unknown field `suport`"), "{msg}");
+        assert!(msg.contains("`support`, `theta0_deg`"), "{msg}");
+        let e = TestPlan::from_toml_str(
+            &two.replace("suport = \"l-9.7cm\"", "theta0_deg = \"one\""),
+            "t.toml",
+        )
+        .expect_err("not a number");
+        assert!(e.to_string().contains("in `theta0_deg`"), "{e}");
+        let hold = "[plan]\nname = \"t\"\n[[point]]\nkind = \"hold\"\nduration_s = 1.0\ntheta0_deg = 2.0\n";
+        let e = TestPlan::from_toml_str(hold, "t.toml").expect_err("hold with a pitch");
+        assert!(
+            e.to_string().contains("a hold point takes no theta0_deg"),
+            "{e}"
+        );
     }
 }
