@@ -57,14 +57,36 @@ fn a_campaign_replays_into_one_table_and_its_shards_merge_to_the_same_bytes() {
     let rows = table["rows"].as_array().expect("rows");
     // Three sessions, one point each, five channels.
     assert_eq!(rows.len(), 15, "{table}");
+    // Each row's measured and logged-prediction RMS (about zero) are those of its session's
+    // own record, recomputed here from the logged ticks and predictions.
+    let own: Vec<Vec<(f64, f64)>> = ["1", "2", "3"]
+        .iter()
+        .map(|seed| record_rms(&sessions.join(format!("run-{seed}.mcap"))))
+        .collect();
     for r in rows {
         let (m, old, new) = (
             r["measured_rms"].as_f64().expect("measured"),
             r["logged_prediction_rms"].as_f64().expect("old"),
             r["new_prediction_rms"].as_f64().expect("new"),
         );
-        assert!(m > 0.0 && old > 0.0 && new > 0.0, "{r}");
         assert_eq!(r["samples"], 256, "one second at 256 Hz: {r}");
+        let i = r["session_index"].as_u64().expect("index") as usize;
+        let c = gustrig_control::record::CHANNELS
+            .iter()
+            .position(|n| r["channel"] == *n)
+            .expect("a channel of the record");
+        let (want_m, want_old) = own[i][c];
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * b.abs();
+        assert!(
+            close(m, want_m),
+            "measured {m} vs the session's {want_m}: {r}"
+        );
+        assert!(
+            close(old, want_old),
+            "logged {old} vs the session's {want_old}: {r}"
+        );
+        // The coupled damping model's prediction is its own, of the same order.
+        assert!(new > 0.2 * old && new < 5.0 * old, "{r}");
     }
     // The coupled damping model predicts a different tip response than the logged one.
     let tip: Vec<&serde_json::Value> = rows
@@ -185,4 +207,35 @@ fn a_campaign_replays_into_one_table_and_its_shards_merge_to_the_same_bytes() {
         String::from_utf8_lossy(&o.stderr)
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Per predicted channel, the RMS about zero of the measured values and of the logged
+/// predictions over the session's recorded ticks (its one point).
+fn record_rms(session: &std::path::Path) -> Vec<(f64, f64)> {
+    let m = gustrig_session::read_session(session).expect("read session");
+    let ticks = m.topic("/controller/tick");
+    let preds = m.topic("/predictor/prediction");
+    assert_eq!(ticks.len(), preds.len(), "a prediction per tick");
+    let n = gustrig_control::predictor::PREDICTED_CHANNELS;
+    let mut sum = vec![(0.0, 0.0); n];
+    let mut count = 0usize;
+    for ((_, t), (_, p)) in ticks.iter().zip(preds) {
+        let t: serde_json::Value = serde_json::from_slice(t).expect("tick JSON");
+        if t["recording"] != true {
+            continue;
+        }
+        let p: serde_json::Value = serde_json::from_slice(p).expect("prediction JSON");
+        assert_eq!(t["tick"], p["tick"]);
+        count += 1;
+        for (c, acc) in sum.iter_mut().enumerate() {
+            let x = t["values"][c].as_f64().expect("value");
+            let y = p["predicted"][c].as_f64().expect("predicted");
+            acc.0 += x * x;
+            acc.1 += y * y;
+        }
+    }
+    assert_eq!(count, 256, "one recorded second");
+    sum.iter()
+        .map(|(a, b)| ((a / count as f64).sqrt(), (b / count as f64).sqrt()))
+        .collect()
 }
