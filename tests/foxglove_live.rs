@@ -3,8 +3,9 @@
 //! client subscribes to the signals and the Log panel's topic and reads them; a second
 //! subscribes to every channel and never reads again. The reader must see the run live, on
 //! the Unix epoch, and the stalled client must cost the session log nothing: every tick's
-//! signals message is in the file. Timing here is noisy, so a timing trip is an accepted end
-//! (as in `realtime_ipc.rs`); what is asserted is the data.
+//! signals message is in the file. Timing here is noisy, so the run uses the shipped rig with
+//! timing limits no scheduling stall reaches (`common::relaxed_timing_rig`): it must end
+//! complete, and a stalled client cannot excuse a trip.
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader};
@@ -17,7 +18,7 @@ use tokio_tungstenite::tungstenite::Message;
 use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 
 mod common;
-use common::{real_clock_run, scratch, spawn_gustrig, wait_for_rig};
+use common::{real_clock_run, relaxed_timing_rig, scratch, spawn_gustrig, wait_for_rig};
 
 // The binary's server module itself, for the in-process backlog test below.
 #[allow(dead_code)]
@@ -106,8 +107,18 @@ struct Seen {
 fn a_foxglove_client_watches_a_real_clock_run_and_a_stalled_one_costs_the_log_nothing() {
     let dir = scratch("foxglove");
     let bus = format!("fox-{}", std::process::id());
+    let rig_file = relaxed_timing_rig(&dir);
+    let rig_s = rig_file.to_str().expect("utf8");
     let mut rig = spawn_gustrig(
-        &["sim-rig", "--bus", &bus, "--duration-s", "90"],
+        &[
+            "sim-rig",
+            "--rig",
+            rig_s,
+            "--bus",
+            &bus,
+            "--duration-s",
+            "90",
+        ],
         Stdio::null(),
     );
     wait_for_rig(&bus);
@@ -116,6 +127,8 @@ fn a_foxglove_client_watches_a_real_clock_run_and_a_stalled_one_costs_the_log_no
     let out = dir.join("live.mcap");
     let mut args = real_clock_run(plan.to_str().expect("utf8"), &bus);
     args.extend([
+        "--rig",
+        rig_s,
         "--no-flutter-check",
         "--no-live",
         "--foxglove",
@@ -231,10 +244,7 @@ fn a_foxglove_client_watches_a_real_clock_run_and_a_stalled_one_costs_the_log_no
         .args(["-INT", &rig.id().to_string()])
         .status();
     let _ = rig.wait();
-    assert!(
-        matches!(status.code(), Some(0) | Some(3)),
-        "run exit {status:?}: {rest:?}"
-    );
+    assert_eq!(status.code(), Some(0), "run exit {status:?}: {rest:?}");
 
     // Live: a second and more of ticks, on the Unix epoch (after 2020), in order.
     let n = seen.signals_times.len();

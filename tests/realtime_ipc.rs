@@ -1,13 +1,15 @@
 //! End-to-end on the real clock: `gustrig run --backend sim-ipc` drives a `gustrig sim-rig`
 //! process over iceoryx2, and a `kill -9` mid-plan leaves a recoverable session. Timing on
-//! this machine is noisy, so a timing trip (missed heartbeats under load) is an accepted
-//! outcome; what is asserted is the plumbing, the exit codes and the log.
+//! this machine is noisy, so these runs use the shipped rig with timing limits no scheduling
+//! stall reaches (`common::relaxed_timing_rig`; the timing trips have their own tests on the
+//! virtual clock and in the tunnel day): every outcome is asserted, none is accepted as "a
+//! timing trip, perhaps".
 
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{gustrig, real_clock_run, scratch, spawn_gustrig, wait_for_rig};
+use common::{gustrig, real_clock_run, relaxed_timing_rig, scratch, spawn_gustrig, wait_for_rig};
 
 fn spawn(args: &[&str]) -> Child {
     spawn_gustrig(args, Stdio::null())
@@ -29,37 +31,39 @@ const PLAN: &str = "[plan]\nname = \"rt\"\nairspeed_tolerance_mps = 0.6\n[[point
 /// The two real-clock tests must not compete for the two cores with each other.
 static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-const TIMING_TRIPS: [&str; 5] = [
-    "heartbeat",
-    "drive reports a fault",
-    "stale",
-    "overruns",
-    "acknowledge",
-];
-
 #[test]
 fn real_clock_run_against_a_rig_process() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch("rt");
     let bus = format!("rt-{}", std::process::id());
-    let mut rig = spawn(&["sim-rig", "--bus", &bus, "--duration-s", "30"]);
+    let rig_file = relaxed_timing_rig(&dir);
+    let rig_s = rig_file.to_str().expect("utf8");
+    let mut rig = spawn(&[
+        "sim-rig",
+        "--rig",
+        rig_s,
+        "--bus",
+        &bus,
+        "--duration-s",
+        "30",
+    ]);
     wait_for_rig(&bus);
     let plan = dir.join("plan.toml");
     std::fs::write(&plan, PLAN.replace("DUR", "2.0")).expect("plan");
     let out = dir.join("rt.mcap");
     let mut args = real_clock_run(plan.to_str().expect("utf8"), &bus);
-    args.extend(["--no-flutter-check", "--out", out.to_str().expect("utf8")]);
+    args.extend([
+        "--rig",
+        rig_s,
+        "--no-flutter-check",
+        "--out",
+        out.to_str().expect("utf8"),
+    ]);
     let o = gustrig(&args);
     let err = String::from_utf8_lossy(&o.stderr);
     let stdout = String::from_utf8_lossy(&o.stdout);
-    match o.status.code() {
-        Some(0) => assert!(stdout.contains("tick lateness p50"), "{stdout}"),
-        Some(3) => assert!(
-            TIMING_TRIPS.iter().any(|t| err.contains(t)),
-            "unexpected trip: {err}"
-        ),
-        c => panic!("exit {c:?}: {err}"),
-    }
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(stdout.contains("tick lateness p50"), "{stdout}");
     let (n, span) = ticks_in(&out);
     assert!(n > 10, "{n} ticks logged");
     assert_eq!(
@@ -78,7 +82,17 @@ fn kill_9_mid_plan_leaves_a_recoverable_session() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch("kill9");
     let bus = format!("k9-{}", std::process::id());
-    let mut rig = spawn(&["sim-rig", "--bus", &bus, "--duration-s", "60"]);
+    let rig_file = relaxed_timing_rig(&dir);
+    let rig_s = rig_file.to_str().expect("utf8");
+    let mut rig = spawn(&[
+        "sim-rig",
+        "--rig",
+        rig_s,
+        "--bus",
+        &bus,
+        "--duration-s",
+        "60",
+    ]);
     wait_for_rig(&bus);
     let plan = dir.join("plan.toml");
     std::fs::write(&plan, PLAN.replace("DUR", "30.0")).expect("plan");
@@ -87,6 +101,8 @@ fn kill_9_mid_plan_leaves_a_recoverable_session() {
         "run",
         "--plan",
         plan.to_str().expect("utf8"),
+        "--rig",
+        rig_s,
         "--backend",
         "sim-ipc",
         "--bus",
@@ -98,9 +114,14 @@ fn kill_9_mid_plan_leaves_a_recoverable_session() {
         out.to_str().expect("utf8"),
     ]);
     std::thread::sleep(Duration::from_secs(4));
-    // Under heavy load a timing interlock may already have ended the run (with a finished
-    // log); otherwise SIGKILL it: no finish(), no summary, a torn last chunk.
+    // The 31 s plan is still running (no timing limit can end it): SIGKILL it, so no
+    // finish(), no summary, a torn last chunk.
     let killed = matches!(run.try_wait(), Ok(None));
+    assert!(
+        killed,
+        "the run ended before the kill: {:?}",
+        run.try_wait()
+    );
     let _ = run.kill();
     let _ = run.wait();
     let fixed = dir.join("fixed.mcap");
@@ -111,54 +132,17 @@ fn kill_9_mid_plan_leaves_a_recoverable_session() {
         fixed.to_str().expect("utf8"),
     ]);
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        matches!(o.status.code(), Some(0) | Some(3)),
-        "recover: {err}"
-    );
-    let (n, span) = ticks_in(&fixed);
-    if killed {
-        // Chunks close every second of log time, so all but about the last second survives.
-        assert!(n > 128, "only {n} ticks recovered after kill -9");
-    } else {
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "a finished log loses nothing: {err}"
-        );
-        assert!(n > 10, "{n} ticks");
-    }
+    // A torn file recovers as a partial result.
+    assert_eq!(o.status.code(), Some(3), "recover: {err}");
+    let (n, _) = ticks_in(&fixed);
+    // Chunks close every second of log time, so all but about the last second survives.
+    assert!(n > 128, "only {n} ticks recovered after kill -9");
+    let (_, span) = ticks_in(&fixed);
     assert_eq!(span, (n - 1) * 3_906_250, "recovered ticks are contiguous");
     let _ = Command::new("kill")
         .args(["-INT", &rig.id().to_string()])
         .status();
     let _ = rig.wait();
-}
-
-/// The shipped rig with timing limits no scheduling stall of a loaded CI machine reaches
-/// (10 s heartbeat and acknowledge timeouts, 256 stale or overrun periods): a test about
-/// something else than the loop's timing then cannot end on a timing trip.
-fn relaxed_timing_rig(dir: &std::path::Path) -> std::path::PathBuf {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/rig-config/duke-hale.toml"
-    ))
-    .expect("rig");
-    let mut relaxed = text.clone();
-    for (from, to) in [
-        ("stale_sample_periods = 4", "stale_sample_periods = 256"),
-        ("heartbeat_timeout_ms = 250", "heartbeat_timeout_ms = 10000"),
-        ("drive_ack_timeout_ms = 50", "drive_ack_timeout_ms = 10000"),
-        (
-            "max_consecutive_overruns = 3",
-            "max_consecutive_overruns = 256",
-        ),
-    ] {
-        assert!(relaxed.contains(from), "the rig file has `{from}`");
-        relaxed = relaxed.replace(from, to);
-    }
-    let path = dir.join("relaxed-timing.toml");
-    std::fs::write(&path, relaxed).expect("rig");
-    path
 }
 
 /// `gustrig monitor` in a third process: it attaches (more than once), reads the live status,

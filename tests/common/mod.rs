@@ -58,3 +58,30 @@ pub fn real_clock_run<'a>(plan: &'a str, bus: &'a str) -> Vec<&'a str> {
         "real",
     ]
 }
+
+/// The shipped rig with timing limits no scheduling stall of a loaded CI machine reaches
+/// (10 s heartbeat and acknowledge timeouts, 256 stale or overrun periods): a test about
+/// something else than the loop's timing then cannot end on a timing trip.
+pub fn relaxed_timing_rig(dir: &std::path::Path) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/rig-config/duke-hale.toml"
+    ))
+    .expect("rig");
+    let mut relaxed = text.clone();
+    for (from, to) in [
+        ("stale_sample_periods = 4", "stale_sample_periods = 256"),
+        ("heartbeat_timeout_ms = 250", "heartbeat_timeout_ms = 10000"),
+        ("drive_ack_timeout_ms = 50", "drive_ack_timeout_ms = 10000"),
+        (
+            "max_consecutive_overruns = 3",
+            "max_consecutive_overruns = 256",
+        ),
+    ] {
+        assert!(relaxed.contains(from), "the rig file has `{from}`");
+        relaxed = relaxed.replace(from, to);
+    }
+    let path = dir.join("relaxed-timing.toml");
+    std::fs::write(&path, relaxed).expect("rig");
+    path
+}
