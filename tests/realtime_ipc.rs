@@ -71,10 +71,40 @@ fn real_clock_run_against_a_rig_process() {
         (n - 1) * 3_906_250,
         "ticks are contiguous on the 256 Hz grid"
     );
+    unpacked_ticks_keep_their_logged_times(&dir, &out);
     let _ = Command::new("kill")
         .args(["-INT", &rig.id().to_string()])
         .status();
     let _ = rig.wait();
+}
+
+/// `mcap unpack` of a real-clock session: every per-tick record (tick, prediction, frames) is
+/// logged at its tick's time in the file (`/controller/signals`, the loop's SYNC time on the
+/// Unix epoch), not at origin + tick x period.
+fn unpacked_ticks_keep_their_logged_times(dir: &std::path::Path, session: &std::path::Path) {
+    let flat = dir.join("unpacked.mcap");
+    let o = gustrig(&[
+        "mcap",
+        "unpack",
+        session.to_str().expect("utf8"),
+        "--out",
+        flat.to_str().expect("utf8"),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let m = gustrig_telemetry::read_messages(&flat).expect("read the copy");
+    let signals = m.topic("/controller/signals");
+    let origin = gustrig_telemetry::log_time_origin_of(&m.metadata);
+    for topic in ["/controller/tick", "/predictor/prediction", "/can/rx"] {
+        let msgs = m.topic(topic);
+        assert_eq!(msgs.len(), signals.len(), "{topic}: one message per tick");
+        let mut off_grid = 0;
+        for ((lt, _), (st, _)) in msgs.iter().zip(signals) {
+            assert_eq!(lt, st, "{topic}: logged at its tick's time");
+            off_grid += usize::from((lt - origin) % 3_906_250 != 0);
+        }
+        // The real clock's SYNC times are not exactly on the 256 Hz grid.
+        assert!(off_grid > 0, "{topic}: every time on the grid");
+    }
 }
 
 #[test]

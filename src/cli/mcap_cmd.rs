@@ -42,6 +42,28 @@ fn unpack(file: &Path, out: &Path, force: bool) -> CmdResult {
     for (n, d) in &s.attachments {
         w.attach(n, s.media_type_of(n), d).map_err(runtime)?;
     }
+    // The blocks' per-tick records unpack at origin + tick x period; a tick's own log time
+    // is its `/controller/signals` message's (on the real clock the loop's SYNC time, so the
+    // copy lines up with the frames' arrival times and the candump log as the file does).
+    let origin = gustrig_telemetry::log_time_origin_of(&s.metadata);
+    let tick_time: std::collections::HashMap<u64, u64> = s
+        .topic(Topic::Signals.name())
+        .iter()
+        .filter_map(|(lt, d)| gustrig_telemetry::signals::tick_of(d).map(|t| (t, *lt)))
+        .collect();
+    let logged_at = |t: Topic, lt: u64| -> u64 {
+        if !t.is_block() || tick_time.is_empty() {
+            return lt;
+        }
+        let Some(since) = lt.checked_sub(origin) else {
+            return lt;
+        };
+        let tick = since / gustrig_control::TICK_NS;
+        match tick_time.get(&tick) {
+            Some(&at) if since % gustrig_control::TICK_NS == 0 => at,
+            _ => lt,
+        }
+    };
     // One time-ordered stream, as a run would have logged it per tick.
     let mut all: Vec<(u64, Topic, &[u8])> = Vec::new();
     // The writer derives `/controller/log` from the events again (older sessions have none).
@@ -49,7 +71,7 @@ fn unpack(file: &Path, out: &Path, force: bool) -> CmdResult {
         all.extend(
             s.topic(t.name())
                 .iter()
-                .map(|(lt, d)| (*lt, t, d.as_slice())),
+                .map(|(lt, d)| (logged_at(t, *lt), t, d.as_slice())),
         );
     }
     all.sort_by_key(|(lt, _, _)| *lt);

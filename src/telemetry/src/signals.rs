@@ -102,6 +102,17 @@ fn rounded(x: f64, bits: u32) -> f32 {
     if r.is_finite() { r } else { f }
 }
 
+/// The tick a `gustrig.Signals` message is of; None for bytes that are not one (or lack it).
+pub fn tick_of(message: &[u8]) -> Option<u64> {
+    let mut r = wire::Reader::new(message, 0);
+    while let Ok(Some((field, value, _))) = r.next_field() {
+        if let (F_TICK, wire::Value::Varint(t)) = (field, value) {
+            return Some(t);
+        }
+    }
+    None
+}
+
 /// Appends the message for `t` to `out`.
 pub fn encode(t: &Signals<'_>, out: &mut Vec<u8>) {
     wire::put_present_uint(out, F_TICK, t.tick);
@@ -272,6 +283,18 @@ mod tests {
         let mut out = Vec::new();
         encode(&t, &mut out);
         out
+    }
+
+    #[test]
+    fn the_tick_reads_back_and_other_bytes_have_none() {
+        assert_eq!(tick_of(&sample()), Some(7));
+        assert_eq!(tick_of(b""), None);
+        assert_eq!(tick_of(&[0xFF; 12]), None, "not a message");
+        // A message whose tick is not its first field.
+        let mut m = Vec::new();
+        wire::put_bytes(&mut m, F_STATE, b"running");
+        wire::put_present_uint(&mut m, F_TICK, 300);
+        assert_eq!(tick_of(&m), Some(300));
     }
 
     #[test]
