@@ -100,7 +100,7 @@ fn unpacked_ticks_keep_their_logged_times(dir: &std::path::Path, session: &std::
         let mut off_grid = 0;
         for ((lt, _), (st, _)) in msgs.iter().zip(signals) {
             assert_eq!(lt, st, "{topic}: logged at its tick's time");
-            off_grid += usize::from((lt - origin) % 3_906_250 != 0);
+            off_grid += usize::from(!(lt - origin).is_multiple_of(3_906_250));
         }
         // The real clock's SYNC times are not exactly on the 256 Hz grid.
         assert!(off_grid > 0, "{topic}: every time on the grid");
