@@ -18,7 +18,7 @@ use tokio_tungstenite::tungstenite::Message;
 use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 
 mod common;
-use common::{real_clock_run, relaxed_timing_rig, scratch, spawn_gustrig, wait_for_rig};
+use common::{real_clock_run, scratch, spawn_gustrig, spawn_relaxed_sim_rig};
 
 // The binary's server module itself, for the in-process backlog test below.
 #[allow(dead_code)]
@@ -107,21 +107,8 @@ struct Seen {
 fn a_foxglove_client_watches_a_real_clock_run_and_a_stalled_one_costs_the_log_nothing() {
     let dir = scratch("foxglove");
     let bus = format!("fox-{}", std::process::id());
-    let rig_file = relaxed_timing_rig(&dir);
-    let rig_s = rig_file.to_str().expect("utf8");
-    let mut rig = spawn_gustrig(
-        &[
-            "sim-rig",
-            "--rig",
-            rig_s,
-            "--bus",
-            &bus,
-            "--duration-s",
-            "90",
-        ],
-        Stdio::null(),
-    );
-    wait_for_rig(&bus);
+    let (mut rig, rig_s) = spawn_relaxed_sim_rig(&dir, &bus, "90");
+    let rig_s = rig_s.as_str();
     let plan = dir.join("plan.toml");
     std::fs::write(&plan, PLAN).expect("plan");
     let out = dir.join("live.mcap");

@@ -9,7 +9,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{gustrig, real_clock_run, relaxed_timing_rig, scratch, spawn_gustrig, wait_for_rig};
+use common::{gustrig, real_clock_run, scratch, spawn_gustrig, spawn_relaxed_sim_rig};
 
 fn spawn(args: &[&str]) -> Child {
     spawn_gustrig(args, Stdio::null())
@@ -36,18 +36,8 @@ fn real_clock_run_against_a_rig_process() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch("rt");
     let bus = format!("rt-{}", std::process::id());
-    let rig_file = relaxed_timing_rig(&dir);
-    let rig_s = rig_file.to_str().expect("utf8");
-    let mut rig = spawn(&[
-        "sim-rig",
-        "--rig",
-        rig_s,
-        "--bus",
-        &bus,
-        "--duration-s",
-        "30",
-    ]);
-    wait_for_rig(&bus);
+    let (mut rig, rig_s) = spawn_relaxed_sim_rig(&dir, &bus, "30");
+    let rig_s = rig_s.as_str();
     let plan = dir.join("plan.toml");
     std::fs::write(&plan, PLAN.replace("DUR", "2.0")).expect("plan");
     let out = dir.join("rt.mcap");
@@ -112,18 +102,8 @@ fn kill_9_mid_plan_leaves_a_recoverable_session() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let dir = scratch("kill9");
     let bus = format!("k9-{}", std::process::id());
-    let rig_file = relaxed_timing_rig(&dir);
-    let rig_s = rig_file.to_str().expect("utf8");
-    let mut rig = spawn(&[
-        "sim-rig",
-        "--rig",
-        rig_s,
-        "--bus",
-        &bus,
-        "--duration-s",
-        "60",
-    ]);
-    wait_for_rig(&bus);
+    let (mut rig, rig_s) = spawn_relaxed_sim_rig(&dir, &bus, "60");
+    let rig_s = rig_s.as_str();
     let plan = dir.join("plan.toml");
     std::fs::write(&plan, PLAN.replace("DUR", "30.0")).expect("plan");
     let out = dir.join("killed.mcap");
@@ -185,18 +165,7 @@ fn monitor_attaches_pauses_and_aborts_a_real_clock_run() {
     let dir = scratch("monitor");
     let id = std::process::id();
     let (bus, live) = (format!("mon-{id}"), format!("live-{id}"));
-    let rig_file = relaxed_timing_rig(&dir);
-    let rig_s = rig_file.to_str().expect("utf8").to_string();
-    let mut rig = spawn(&[
-        "sim-rig",
-        "--rig",
-        &rig_s,
-        "--bus",
-        &bus,
-        "--duration-s",
-        "90",
-    ]);
-    wait_for_rig(&bus);
+    let (mut rig, rig_s) = spawn_relaxed_sim_rig(&dir, &bus, "90");
     let plan = dir.join("plan.toml");
     std::fs::write(&plan, PLAN.replace("DUR", "60.0")).expect("plan");
     let out = dir.join("mon.mcap");

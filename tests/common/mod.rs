@@ -85,3 +85,28 @@ pub fn relaxed_timing_rig(dir: &std::path::Path) -> std::path::PathBuf {
     std::fs::write(&path, relaxed).expect("rig");
     path
 }
+
+/// A `gustrig sim-rig` process on `bus` for `duration_s`, on the relaxed-timing rig file
+/// (returned as text: the run under test uses the same file), once it is on the bus.
+pub fn spawn_relaxed_sim_rig(
+    dir: &std::path::Path,
+    bus: &str,
+    duration_s: &str,
+) -> (std::process::Child, String) {
+    let rig_file = relaxed_timing_rig(dir);
+    let rig = rig_file.to_str().expect("utf8 path").to_string();
+    let child = spawn_gustrig(
+        &[
+            "sim-rig",
+            "--rig",
+            &rig,
+            "--bus",
+            bus,
+            "--duration-s",
+            duration_s,
+        ],
+        std::process::Stdio::null(),
+    );
+    wait_for_rig(bus);
+    (child, rig)
+}
