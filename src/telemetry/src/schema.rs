@@ -116,34 +116,42 @@ impl Topic {
         }
     }
 
-    /// The file under `schemas/` holding the topic's JSON schema (None: `/controller/log` is
-    /// Foxglove's own `foxglove.Log`, `/controller/signals` protobuf).
-    pub fn schema_file(self) -> Option<&'static str> {
+    /// The topic's JSON schema file under `schemas/` and its text, named once (None:
+    /// `/controller/log` is Foxglove's own `foxglove.Log`, `/controller/signals` protobuf).
+    /// Generated from the record types the runners write (`tests/schemas_generated.rs` holds
+    /// the files to them), so a schema cannot drift from its messages.
+    fn json_schema(self) -> Option<(&'static str, &'static str)> {
+        macro_rules! in_schemas {
+            ($name:literal) => {
+                Some(($name, include_str!(concat!("../schemas/", $name))))
+            };
+        }
         match self {
-            Topic::CanRx | Topic::CanTx => Some("can_frames.json"),
-            Topic::Tick => Some("tick_record.json"),
-            Topic::Prediction => Some("prediction.json"),
-            Topic::Event => Some("event.json"),
-            Topic::PointResult => Some("point_result.json"),
-            Topic::ClearanceStep => Some("clearance_step.json"),
+            Topic::CanRx | Topic::CanTx => in_schemas!("can_frames.json"),
+            Topic::Tick => in_schemas!("tick_record.json"),
+            Topic::Prediction => in_schemas!("prediction.json"),
+            Topic::Event => in_schemas!("event.json"),
+            Topic::PointResult => in_schemas!("point_result.json"),
+            Topic::ClearanceStep => in_schemas!("clearance_step.json"),
             Topic::Log | Topic::Signals => None,
         }
     }
 
-    /// The per-tick record's JSON schema (for v3 block topics: the unpacked form). Generated
-    /// from the record types the runners write (`tests/schemas_generated.rs` holds these
-    /// files to them), so a schema cannot drift from its messages.
+    /// The file under `schemas/` holding the topic's JSON schema.
+    pub fn schema_file(self) -> Option<&'static str> {
+        self.json_schema().map(|(name, _)| name)
+    }
+
+    /// The per-tick record's JSON schema (for v3 block topics: the unpacked form).
     pub fn schema(self) -> &'static str {
+        if let Some((_, text)) = self.json_schema() {
+            return text;
+        }
         match self {
-            Topic::CanRx | Topic::CanTx => include_str!("../schemas/can_frames.json"),
-            Topic::Tick => include_str!("../schemas/tick_record.json"),
-            Topic::Prediction => include_str!("../schemas/prediction.json"),
-            Topic::Event => include_str!("../schemas/event.json"),
-            Topic::PointResult => include_str!("../schemas/point_result.json"),
-            Topic::ClearanceStep => include_str!("../schemas/clearance_step.json"),
             Topic::Log => crate::foxglove_log::SCHEMA,
-            // Protobuf: its descriptor is `signals::descriptor_set` of the session's channels.
-            Topic::Signals => "",
+            // `/controller/signals` is protobuf: its descriptor is `signals::descriptor_set`
+            // of the session's channels.
+            _ => "",
         }
     }
 }
