@@ -1,7 +1,7 @@
 //! End-to-end: the model subcommands of the real binary, their JSON contracts and exit codes.
 
 mod common;
-use common::gustrig;
+use common::{gustrig, scratch};
 
 fn json_of(out: &std::process::Output) -> serde_json::Value {
     assert!(
@@ -196,8 +196,7 @@ fn bad_input_exits_2_with_a_named_reason() {
 /// side's data, a start state and the state 2048 steps on), and never over an existing file.
 #[test]
 fn bench_writes_the_numpy_references_data_and_never_over_a_file() {
-    let dir = std::env::temp_dir().join(format!("gustrig-ref-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
+    let dir = scratch("bench-ref");
     let file = dir.join("ref.json");
     let _ = std::fs::remove_file(&file);
     let path = file.to_str().expect("utf-8 path");

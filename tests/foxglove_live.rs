@@ -4,7 +4,7 @@
 //! subscribes to every channel and never reads again. The reader must see the run live, on
 //! the Unix epoch, and the stalled client must cost the session log nothing: every tick's
 //! signals message is in the file. Timing here is noisy, so the run uses the shipped rig with
-//! timing limits no scheduling stall reaches (`common::relaxed_timing_rig`): it must end
+//! timing limits no scheduling stall reaches (`common::spawn_relaxed_sim_rig`): it must end
 //! complete, and a stalled client cannot excuse a trip.
 
 use std::collections::BTreeMap;

@@ -1,7 +1,7 @@
 //! End-to-end on the real clock: `gustrig run --backend sim-ipc` drives a `gustrig sim-rig`
 //! process over iceoryx2, and a `kill -9` mid-plan leaves a recoverable session. Timing on
 //! this machine is noisy, so these runs use the shipped rig with timing limits no scheduling
-//! stall reaches (`common::relaxed_timing_rig`; the timing trips have their own tests on the
+//! stall reaches (`common::spawn_relaxed_sim_rig`; the timing trips have their own tests on the
 //! virtual clock and in the tunnel day): every outcome is asserted, none is accepted as "a
 //! timing trip, perhaps".
 
@@ -126,11 +126,10 @@ fn kill_9_mid_plan_leaves_a_recoverable_session() {
     std::thread::sleep(Duration::from_secs(4));
     // The 31 s plan is still running (no timing limit can end it): SIGKILL it, so no
     // finish(), no summary, a torn last chunk.
-    let killed = matches!(run.try_wait(), Ok(None));
+    let state = run.try_wait();
     assert!(
-        killed,
-        "the run ended before the kill: {:?}",
-        run.try_wait()
+        matches!(state, Ok(None)),
+        "the run ended before the kill: {state:?}"
     );
     let _ = run.kill();
     let _ = run.wait();
@@ -144,10 +143,9 @@ fn kill_9_mid_plan_leaves_a_recoverable_session() {
     let err = String::from_utf8_lossy(&o.stderr);
     // A torn file recovers as a partial result.
     assert_eq!(o.status.code(), Some(3), "recover: {err}");
-    let (n, _) = ticks_in(&fixed);
+    let (n, span) = ticks_in(&fixed);
     // Chunks close every second of log time, so all but about the last second survives.
     assert!(n > 128, "only {n} ticks recovered after kill -9");
-    let (_, span) = ticks_in(&fixed);
     assert_eq!(span, (n - 1) * 3_906_250, "recovered ticks are contiguous");
     let _ = Command::new("kill")
         .args(["-INT", &rig.id().to_string()])

@@ -62,13 +62,12 @@ pub fn real_clock_run<'a>(plan: &'a str, bus: &'a str) -> Vec<&'a str> {
 /// The shipped rig with timing limits no scheduling stall of a loaded CI machine reaches
 /// (10 s heartbeat and acknowledge timeouts, 256 stale or overrun periods): a test about
 /// something else than the loop's timing then cannot end on a timing trip.
-pub fn relaxed_timing_rig(dir: &std::path::Path) -> std::path::PathBuf {
-    let text = std::fs::read_to_string(concat!(
+fn relaxed_timing_rig(dir: &std::path::Path) -> std::path::PathBuf {
+    let mut relaxed = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/rig-config/duke-hale.toml"
     ))
     .expect("rig");
-    let mut relaxed = text.clone();
     for (from, to) in [
         ("stale_sample_periods = 4", "stale_sample_periods = 256"),
         ("heartbeat_timeout_ms = 250", "heartbeat_timeout_ms = 10000"),

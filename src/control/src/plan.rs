@@ -360,9 +360,8 @@ impl TestPlan {
                 support,
                 theta0_deg,
             } = &p.header;
-            if !matches!(p.kind, PointKind::Hold { .. }) {
-                check_theta(*theta0_deg)?;
-            }
+            // A hold's header is empty (`Point::from_table` refuses one), so this is 0 there.
+            check_theta(*theta0_deg)?;
             match &p.kind {
                 PointKind::Static {
                     airspeed_mps,

@@ -66,9 +66,10 @@ impl serde::Serialize for HexData {
 
 /// One tick's frames as one message: `{"frames":[{"time_ns":..,"id":..,"dlc":..,"data":"hex"}]}`,
 /// each with its own arrival time: a [`CanFramesRecord`], written directly. Replay unpacks
-/// every tick of a session through this, and serde's writer with its per-string escaping
-/// scan and a record Vec per tick cost it 5 %; `tests/schemas_match_types.rs` and the unit
-/// test below hold the bytes to the record's serde form.
+/// every tick of a session through this; written through serde (a record Vec per tick, a
+/// String per frame, the per-string escaping scan) `replay --verify` of the ten-minute session
+/// took 2.98 s against 2.88 s. `tests/schemas_match_types.rs` and the unit test below hold the
+/// bytes to the record's serde form.
 pub fn can_frames_json<'a>(frames: impl IntoIterator<Item = (u64, &'a RawFrame)>) -> Vec<u8> {
     let mut out = Vec::with_capacity(160);
     out.extend_from_slice(b"{\"frames\":[");

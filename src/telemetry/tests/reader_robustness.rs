@@ -11,8 +11,8 @@ use gustrig_telemetry::{
     recover_bytes,
 };
 
-/// Messages per topic: with six topics and ten log-time seconds the writer closes a chunk
-/// about every second, so the file has several chunks and stays a few KB.
+/// Messages per topic: with every topic and ten log-time seconds the writer closes a chunk
+/// about every second, so the file has several chunks and stays some tens of KB.
 const PER_TOPIC: u64 = 8;
 const MESSAGES: u64 = PER_TOPIC * Topic::ALL.len() as u64;
 
@@ -46,7 +46,7 @@ fn small_session(tag: &str) -> Vec<u8> {
     let bytes = std::fs::read(&path).expect("read back");
     assert!(
         (2_000..48_000).contains(&bytes.len()),
-        "the session should be a few KB, is {} bytes",
+        "the session should be some tens of KB, is {} bytes",
         bytes.len()
     );
     bytes
