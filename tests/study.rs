@@ -483,7 +483,6 @@ fn sweep_psd_peaks() {
             &rows,
             &format!("midspan_flap_accel_psd_kr{kr}_mps2_sq_per_hz"),
         );
-        let at = |f: f64| psd[freq.iter().position(|x| *x == f).expect("bin")];
         let top = psd.iter().cloned().fold(0.0, f64::max);
         for twin in [25.5, 29.5] {
             let i = freq.iter().position(|x| *x == twin).expect("bin");
@@ -492,9 +491,9 @@ fn sweep_psd_peaks() {
                 "kr {kr}: no mid-span PSD peak at {twin} Hz"
             );
             assert!(
-                at(twin) >= 0.98 * top,
+                psd[i] >= 0.98 * top,
                 "kr {kr}: {twin} Hz peak {} of {top}",
-                at(twin)
+                psd[i]
             );
         }
     }
