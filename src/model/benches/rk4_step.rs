@@ -51,7 +51,15 @@ fn main() {
     } else {
         256
     };
+    // A case name after the options (`-- attached`) runs that case alone, for a profiler.
+    let only: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with("--"))
+        .collect();
     for (name, theta0_deg) in [("attached, 18.5 m/s", 0.0), ("stalled, 10 deg", 10.0)] {
+        if !only.is_empty() && !only.iter().any(|o| name.starts_with(o.as_str())) {
+            continue;
+        }
         println!(
             "rk4 step, {name}: {:.0} ns/step",
             ns_per_step(theta0_deg, steps)

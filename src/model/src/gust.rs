@@ -469,6 +469,13 @@ impl GustInput {
     pub fn eval_side(&self, t: f64, side: Side) -> (f64, f64) {
         self.signal.eval_side(t - self.convection_delay_s, side)
     }
+
+    /// Whether `eval_side` can differ between the sides of one time: only a sampled signal's
+    /// samples are ends of segments. Lets the model reuse a step's last gust for the next
+    /// step's first stage.
+    pub fn depends_on_side(&self) -> bool {
+        matches!(self.signal, GustSignal::Sampled(_))
+    }
 }
 
 #[cfg(test)]

@@ -7,6 +7,7 @@
 use nalgebra::DMatrix;
 
 mod export;
+mod lanes;
 mod rhs;
 pub use export::{HarmonicGust, RhsData};
 use rhs::{Scratch, rhs};
@@ -326,11 +327,14 @@ impl Model {
 
     fn check_bounded(&self) -> Result<(), ModelError> {
         let n = self.core.n;
-        // Fast path: v * 0 is NaN exactly for a non-finite v, so one vectorisable sum tells
-        // whether any state is bad; the name is looked for only then.
-        let poison: f64 = self.x.iter().map(|v| v * 0.0).sum();
-        let amp = self.x[..n].iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        if poison == 0.0 && amp <= AMPLITUDE_BOUND {
+        // Fast path: AND-reductions of comparisons (false for NaN) vectorise, where a float sum
+        // or max is one chain of dependent operations in the order written; the name is
+        // looked for only when a state is bad.
+        let finite = self.x.iter().fold(true, |ok, v| ok & (v.abs() <= f64::MAX));
+        let bounded = self.x[..n]
+            .iter()
+            .fold(true, |ok, v| ok & (v.abs() <= AMPLITUDE_BOUND));
+        if finite && bounded {
             return Ok(());
         }
         for (i, &v) in self.x.iter().enumerate() {

@@ -1,10 +1,14 @@
 //! dx/dt = f(t, x): the hot path of every simulation (four calls per RK4 step).
 //!
-//! The strips are processed as structure-of-arrays passes over slices of length Na, with the
-//! configuration branches hoisted out of the loops, so that the compiler can vectorise the
-//! strip arithmetic; the rare paths (stall, large inflow angles) run only when a strip needs
-//! them. The aerodynamic states are stored by kind ([kind * Na + strip]) for the same reason.
+//! The strips are processed `LANES` at a time as packed values (`lanes.rs`), kinematics,
+//! loads and their tilt in one pass, with the configuration branches outside the arithmetic;
+//! the rare paths (stall, large inflow angles) run only when a strip needs them. The
+//! aerodynamic states are stored by kind ([kind * Na + strip]) so that a row of strips loads
+//! as one value.
 
+use std::ops::{Mul, Sub};
+
+use super::lanes::{LANES, Lanes};
 use super::{AERO_STATES, Core, Flow, MIN_AIRSPEED_MPS};
 use crate::aero::{Polar, stall_coefficients};
 use crate::gust::{GustInput, Side};
@@ -17,25 +21,17 @@ pub(super) struct StripWork {
     buf: Vec<f64>,
 }
 
-const STRIP_ROWS: usize = 18;
+const STRIP_ROWS: usize = 11;
 
 /// The rows of `StripWork`, as slices whose length the caller states, so that with a
 /// compile-time Na every index into them is checked once, here, rather than in the loops.
 struct Rows<'a> {
-    /// Strip kinematics: flap and lag velocity, twist and its rate.
-    wdot: &'a mut [f64],
-    vdot: &'a mut [f64],
-    phi: &'a mut [f64],
-    phidot: &'a mut [f64],
     /// Resultant velocity U_r.
     ur: &'a mut [f64],
     /// W0' without the structural accelerations (they are solved for later).
     w0dot_na: &'a mut [f64],
-    /// Effective angle of attack and inflow angle.
+    /// Effective angle of attack.
     alpha: &'a mut [f64],
-    phi_in: &'a mut [f64],
-    lift: &'a mut [f64],
-    drag: &'a mut [f64],
     /// Strip loads in the flap and lag directions and the moment about the elastic axis.
     fw: &'a mut [f64],
     fv: &'a mut [f64],
@@ -66,16 +62,9 @@ impl StripWork {
     fn rows(&mut self, na: usize) -> Rows<'_> {
         let mut rest = &mut self.buf[..STRIP_ROWS * na];
         Rows {
-            wdot: take(&mut rest, na),
-            vdot: take(&mut rest, na),
-            phi: take(&mut rest, na),
-            phidot: take(&mut rest, na),
             ur: take(&mut rest, na),
             w0dot_na: take(&mut rest, na),
             alpha: take(&mut rest, na),
-            phi_in: take(&mut rest, na),
-            lift: take(&mut rest, na),
-            drag: take(&mut rest, na),
             fw: take(&mut rest, na),
             fv: take(&mut rest, na),
             mea: take(&mut rest, na),
@@ -152,18 +141,22 @@ fn axpy(y: &mut [f64], a: f64, x: &[f64]) {
 const SERIES_LIMIT_RAD: f64 = 0.1;
 
 /// sin and cos of a small angle by series: several times cheaper than libm's sin_cos, which
-/// would otherwise be the largest cost of a strip, and vectorisable. Multiplications by
+/// would otherwise be the largest cost of a strip, and lane-wise. Multiplications by
 /// reciprocal constants rather than divisions, which the compiler may not substitute itself.
-#[inline]
-fn series_sin_cos(x: f64) -> (f64, f64) {
+#[inline(always)]
+fn series_sin_cos<T>(x: T) -> (T, T)
+where
+    T: Copy + From<f64> + Mul<Output = T> + Sub<Output = T>,
+{
     const I6: f64 = 1.0 / 6.0;
     const I20: f64 = 1.0 / 20.0;
     const I12: f64 = 1.0 / 12.0;
     const I30: f64 = 1.0 / 30.0;
+    let k = T::from;
     let x2 = x * x;
     (
-        x * (1.0 - x2 * I6 * (1.0 - x2 * I20)),
-        1.0 - x2 * 0.5 * (1.0 - x2 * I12 * (1.0 - x2 * I30)),
+        x * (k(1.0) - x2 * k(I6) * (k(1.0) - x2 * k(I20))),
+        k(1.0) - x2 * k(0.5) * (k(1.0) - x2 * k(I12) * (k(1.0) - x2 * k(I30))),
     )
 }
 
@@ -230,8 +223,11 @@ fn rhs_sized<const N: usize, const NA: usize>(
     let aero_active = c.aero_on && u > MIN_AIRSPEED_MPS;
     let mut any_stall = false;
     if aero_active {
-        // RK4 evaluates the two midpoint stages at the same time: reuse the gust there.
-        let (ag0, ag0_rate) = if scratch.gust_cache.0 == t && scratch.gust_cache.1 == side {
+        // RK4 evaluates the two midpoint stages at the same time, and a step's last stage is
+        // the next step's first: reuse the gust there (the sides of one time agree unless
+        // the signal is sampled).
+        let (ct, cside, ..) = scratch.gust_cache;
+        let (ag0, ag0_rate) = if ct == t && (cside == side || !gust.depends_on_side()) {
             (scratch.gust_cache.2, scratch.gust_cache.3)
         } else {
             let (a, r) = gust.eval_side(t, side);
@@ -302,7 +298,12 @@ fn rhs_sized<const N: usize, const NA: usize>(
 }
 
 /// Strip kinematics, ONERA attached-flow loads and the circulation derivative (row 0 of the
-/// aerodynamic states). Returns whether any strip is past the static stall angle.
+/// aerodynamic states), `LANES` strips at a time. Returns whether any strip is past the static
+/// stall angle.
+///
+/// Each strip's arithmetic is the scalar expression of numerics revision 3, operation for
+/// operation (the kinematics sum the modes in order from zero, as the axpy passes did), so
+/// the lanes change no bit.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn strip_loads<const N: usize, const NA: usize>(
@@ -317,26 +318,11 @@ fn strip_loads<const N: usize, const NA: usize>(
     work: &mut StripWork,
 ) -> bool {
     let (n, nv, nw, na) = (dim::<N>(c.n), c.nv, c.nw, dim::<NA>(c.na));
-    let mut s = work.rows(na);
+    let s = work.rows(na);
     let o = &p.aero.onera;
     let (b, chord, span) = (c.semichord, c.chord, c.span);
     let u = flow.airspeed_mps;
     let theta0 = flow.theta0_rad;
-    for v in [&mut *s.wdot, &mut *s.vdot, &mut *s.phi, &mut *s.phidot] {
-        v.fill(0.0);
-    }
-    for j in 0..n {
-        let col = &c.strip_cols[j * na..(j + 1) * na];
-        if j < nv {
-            axpy(s.vdot, span * qd[j], col);
-        } else if j < nv + nw {
-            axpy(s.wdot, span * qd[j], col);
-        } else {
-            axpy(s.phi, q[j], col);
-            axpy(s.phidot, qd[j], col);
-        }
-    }
-
     let half_rho_c = 0.5 * c.rho * chord;
     let inv_u = 1.0 / u;
     let inv_b = 1.0 / b;
@@ -354,51 +340,67 @@ fn strip_loads<const N: usize, const NA: usize>(
     let g_drag = &aero[5 * na..6 * na];
     let gust_w = &c.gust_w[..na];
     let dcirc = &mut dcirc[..na];
+    let cols = &c.strip_cols[..n * na];
     let stall_angle = p.aero.polar.stall_angle_rad;
-    // Boolean reductions, unlike f64::max ones, keep the loop vectorisable.
+    let lift_tilt = p.aero.lift_tilt;
+    let v = Lanes::splat;
     let mut any_stall = false;
-    let mut all_small = true;
-    for l in 0..na {
-        let (wdot, vdot, phi, phidot) = (s.wdot[l], s.vdot[l], s.phi[l], s.phidot[l]);
-        let ur = (u + lag_gain * vdot).max(0.1 * u);
-        let ag = gust_w[l] * ag0;
-        let agr = gust_w[l] * ag0_rate;
-        let w0 = ur * (theta0 + phi + ag) - wdot - 0.5 * b * phidot;
-        let w1 = b * phidot;
-        let inv_ur = 1.0 / ur;
-        let alpha = w0 * inv_ur;
-        let circ_drive = o.lift_slope_per_rad * w0 + o.sigma_l * w1;
-        let gl1 = g_circ[l] + o.alpha_l * circ_drive;
-        let w0dot_na = ur * (phidot + agr);
-        let lift = half_rho_c * (ur * (gl1 + g_lift[l]) + o.s_l * b * w0dot_na);
-        let mc4 = half_rho_c
-            * chord
-            * (ur * ur * cm0
-                + ur * g_mom[l]
-                + o.sigma_m_prime * b * w0dot_na
-                + o.sigma_m * ur * w1);
-        let phi_in = theta0 + ag - wdot * inv_u;
-        s.ur[l] = ur;
-        s.alpha[l] = alpha;
-        s.w0dot_na[l] = w0dot_na;
-        s.lift[l] = lift;
-        s.mea[l] = mc4 + 0.25 * chord * lift;
-        s.drag[l] = half_rho_c * (ur * ur * cd0 + ur * g_drag[l]);
-        s.phi_in[l] = phi_in;
-        dcirc[l] = o.lambda_l * ur * inv_b * ((1.0 - o.alpha_l) * circ_drive - g_circ[l]);
-        any_stall |= alpha.abs() > stall_angle;
-        all_small &= phi_in.abs() < SERIES_LIMIT_RAD;
-    }
-
-    if !p.aero.lift_tilt {
-        for l in 0..na {
-            s.fw[l] = s.lift[l];
-            s.fv[l] = -s.drag[l];
+    for i in (0..na).step_by(LANES) {
+        let zero = v(0.0);
+        let (mut wdot, mut vdot, mut phi, mut phidot) = (zero, zero, zero, zero);
+        let col = |j: usize| Lanes::load(&cols[j * na..(j + 1) * na], i);
+        for j in 0..nv {
+            vdot = vdot + v(span * qd[j]) * col(j);
         }
-    } else if all_small {
-        tilt_loads(&mut s, na, series_sin_cos);
-    } else {
-        tilt_loads(&mut s, na, small_sin_cos);
+        for j in nv..nv + nw {
+            wdot = wdot + v(span * qd[j]) * col(j);
+        }
+        for j in nv + nw..n {
+            let cj = col(j);
+            phi = phi + v(q[j]) * cj;
+            phidot = phidot + v(qd[j]) * cj;
+        }
+        let gw = Lanes::load(gust_w, i);
+        let gc = Lanes::load(g_circ, i);
+        let ur = (v(u) + v(lag_gain) * vdot).max(v(0.1 * u));
+        let ag = gw * v(ag0);
+        let agr = gw * v(ag0_rate);
+        let w0 = ur * (v(theta0) + phi + ag) - wdot - v(0.5 * b) * phidot;
+        let w1 = v(b) * phidot;
+        let inv_ur = v(1.0) / ur;
+        let alpha = w0 * inv_ur;
+        let circ_drive = v(o.lift_slope_per_rad) * w0 + v(o.sigma_l) * w1;
+        let gl1 = gc + v(o.alpha_l) * circ_drive;
+        let w0dot_na = ur * (phidot + agr);
+        let lift = v(half_rho_c) * (ur * (gl1 + Lanes::load(g_lift, i)) + v(o.s_l * b) * w0dot_na);
+        let mc4 = v(half_rho_c * chord)
+            * (ur * ur * v(cm0)
+                + ur * Lanes::load(g_mom, i)
+                + v(o.sigma_m_prime * b) * w0dot_na
+                + v(o.sigma_m) * ur * w1);
+        let drag = v(half_rho_c) * (ur * ur * v(cd0) + ur * Lanes::load(g_drag, i));
+        let (fw, fv) = if !lift_tilt {
+            (lift, -drag)
+        } else {
+            let phi_in = v(theta0) + ag - wdot * v(inv_u);
+            // Per lane the series or libm exactly as `small_sin_cos` chooses.
+            let (sn, cs) = if phi_in.all_abs_below(SERIES_LIMIT_RAD) {
+                series_sin_cos(phi_in)
+            } else {
+                let sc = phi_in.0.map(small_sin_cos);
+                (Lanes(sc.map(|p| p.0)), Lanes(sc.map(|p| p.1)))
+            };
+            (lift * cs + drag * sn, lift * sn - drag * cs)
+        };
+        ur.store(s.ur, i);
+        alpha.store(s.alpha, i);
+        w0dot_na.store(s.w0dot_na, i);
+        fw.store(s.fw, i);
+        fv.store(s.fv, i);
+        (mc4 + v(0.25 * chord) * lift).store(s.mea, i);
+        let d = v(o.lambda_l) * ur * v(inv_b) * (v(1.0 - o.alpha_l) * circ_drive - gc);
+        d.store(dcirc, i);
+        any_stall |= alpha.any_abs_above(stall_angle);
     }
 
     // The polar is exactly linear below the stall angle, so the deficits are exactly zero
@@ -418,17 +420,6 @@ fn strip_loads<const N: usize, const NA: usize>(
         }
     }
     any_stall
-}
-
-/// Lift and drag resolved into the flap and lag directions through the inflow angle. One
-/// instance per sin/cos, so the all-small-angle one stays a vectorisable loop.
-#[inline(always)]
-fn tilt_loads(s: &mut Rows<'_>, na: usize, sin_cos: impl Fn(f64) -> (f64, f64)) {
-    for l in 0..na {
-        let (sn, cs) = sin_cos(s.phi_in[l]);
-        s.fw[l] = s.lift[l] * cs + s.drag[l] * sn;
-        s.fv[l] = s.lift[l] * sn - s.drag[l] * cs;
-    }
 }
 
 /// Munk moment of the tip slender body, on the torsion modes.
