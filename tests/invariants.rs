@@ -174,6 +174,11 @@ const UNSAFE_EXCEPTIONS: &[(&str, usize, &str)] = &[
         "SCHED_FIFO for the loop thread (rustix wraps no scheduling policy)",
     ),
     (
+        "src/model/src/system/simd.rs",
+        1,
+        "the calls into the model's AVX2 instance, made only once the CPU has reported AVX2",
+    ),
+    (
         "src/model/tests/no_alloc.rs",
         1,
         "a counting global allocator",
@@ -242,10 +247,15 @@ fn unsafe_appears_only_where_listed() {
         found, listed,
         "#[allow(unsafe_code)] found (left) against the exceptions listed here (right)"
     );
-    // Every library crate without an exception forbids unsafe outright.
+    // The model crate holds one exception, so it denies (forbid could not be lifted there).
+    let model = std::fs::read_to_string(root.join("src/model/src/lib.rs")).expect("crate root");
+    assert!(
+        model.contains("#![deny(unsafe_code)]"),
+        "src/model/src/lib.rs does not deny unsafe_code"
+    );
+    // Every other library crate forbids unsafe outright.
     for lib in [
         "firmware-interfaces/src/lib.rs",
-        "src/model/src/lib.rs",
         "src/clearance/src/lib.rs",
         "src/config/src/lib.rs",
         "src/control/src/lib.rs",

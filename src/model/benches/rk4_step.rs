@@ -1,15 +1,17 @@
 //! `cargo bench -p gustrig-model --bench rk4_step`: ns per RK4 step of the paper
 //! configuration (6 modes, 10 strips, dt 1/2048 s), attached flow at 18.5 m/s with the
 //! paper's harmonic gust and stalled at 10 degrees of root pitch, best of five passes, with
-//! the bench's own outputs call every 8th step as the predictor makes. Reported, never
-//! asserted (timing here is noisy); `gustrig bench model` measures the same in the binary.
+//! the bench's own outputs call every 8th step as the predictor makes; in the instruction set
+//! this CPU runs and, where that is not the baseline, in the baseline too (the same bits).
+//! Reported, never asserted (timing here is noisy); `gustrig bench model` measures the same
+//! in the binary.
 
 use std::hint::black_box;
 use std::time::Instant;
 
 use gustrig_model::{Flow, GustInput, GustSignal, Model, ModelParams};
 
-fn ns_per_step(theta0_deg: f64, steps: u64) -> f64 {
+fn ns_per_step(theta0_deg: f64, steps: u64, baseline: bool) -> (f64, &'static str) {
     let flow = Flow {
         airspeed_mps: 18.5,
         theta0_rad: theta0_deg.to_radians(),
@@ -23,6 +25,9 @@ fn ns_per_step(theta0_deg: f64, steps: u64) -> f64 {
     let Ok(mut m) = Model::new(ModelParams::duke_hale(), flow, gust) else {
         panic!("the paper configuration builds");
     };
+    if baseline {
+        m.use_baseline_instruction_set();
+    }
     for _ in 0..2048 {
         if m.step().is_err() {
             panic!("the warm-up stays bounded");
@@ -41,7 +46,7 @@ fn ns_per_step(theta0_deg: f64, steps: u64) -> f64 {
         }
         best = best.min(t0.elapsed().as_secs_f64());
     }
-    1e9 * best / steps as f64
+    (1e9 * best / steps as f64, m.instruction_set())
 }
 
 fn main() {
@@ -60,9 +65,11 @@ fn main() {
         if !only.is_empty() && !only.iter().any(|o| name.starts_with(o.as_str())) {
             continue;
         }
-        println!(
-            "rk4 step, {name}: {:.0} ns/step",
-            ns_per_step(theta0_deg, steps)
-        );
+        let (ns, set) = ns_per_step(theta0_deg, steps, false);
+        println!("rk4 step, {name}: {ns:.0} ns/step ({set})");
+        if set != "baseline" {
+            let (base, _) = ns_per_step(theta0_deg, steps, true);
+            println!("rk4 step, {name}: {base:.0} ns/step (baseline)");
+        }
     }
 }

@@ -1,4 +1,5 @@
-#![forbid(unsafe_code)]
+// One exception: the call into the AVX2 instance of the right-hand side (system/simd.rs).
+#![deny(unsafe_code)]
 //! The aeroelastic model of the flexibly suspended HALE wing (Tang & Dowell): Hodges–Dowell
 //! beam in modal form with a flexible root support and tip slender body, ONERA strips, gust
 //! inputs, fixed-step RK4, statics, linearisation and flutter; plus signal analysis.

@@ -9,8 +9,19 @@ use nalgebra::DMatrix;
 mod export;
 mod lanes;
 mod rhs;
+mod simd;
+
+/// `rk4_stages` compiled for AVX2 (see `simd.rs`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn rk4_avx2_body(m: &mut Model) -> bool {
+    m.rk4_stages(|args| rhs_avx2_body(args))
+}
 pub use export::{HarmonicGust, RhsData};
+#[cfg(target_arch = "x86_64")]
+use rhs::rhs_avx2_body;
 use rhs::{Scratch, rhs};
+use simd::Simd;
 
 use crate::error::ModelError;
 use crate::gust::{GustInput, Side};
@@ -87,6 +98,8 @@ struct Core {
     /// Extra diagonal modal damping (N s per unit modal velocity), zero unless a caller
     /// (the virtual rig's flutter-onset fault) sets it.
     extra_damping: Vec<f64>,
+    /// The instruction set of the right-hand side (the same bits in each).
+    simd: Simd,
 }
 
 /// The nonlinear aeroelastic model of the wing.
@@ -167,6 +180,17 @@ impl Model {
     }
     pub fn n_strips(&self) -> usize {
         self.core.na
+    }
+
+    /// The instruction set the right-hand side runs in on this CPU ("avx2" or "baseline").
+    pub fn instruction_set(&self) -> &'static str {
+        self.core.simd.name()
+    }
+
+    /// Runs the right-hand side in the target's baseline instruction set, for benchmarks and
+    /// tests comparing the instances: every instance computes the same bits.
+    pub fn use_baseline_instruction_set(&mut self) {
+        self.core.simd = Simd::Baseline;
     }
     pub fn gust(&self) -> &GustInput {
         &self.gust
@@ -273,6 +297,23 @@ impl Model {
     /// One RK4 step of dt. Allocation-free; a non-finite or unbounded state is a typed error
     /// naming the time and the state.
     pub fn step(&mut self) -> Result<(), ModelError> {
+        let sound = match self.core.simd {
+            #[cfg(target_arch = "x86_64")]
+            Simd::Avx2(cpu) => simd::rk4_avx2(cpu, self),
+            Simd::Baseline => self.rk4_stages(rhs::rhs_baseline),
+        };
+        self.steps += 1;
+        // Time from the step count, so long runs do not accumulate rounding.
+        self.time_s = self.steps as f64 * self.params.dt_s;
+        if sound { Ok(()) } else { self.bad_state() }
+    }
+
+    /// The four stages, their combination into the new state and the bounds check's fast
+    /// path, with `eval` the right-hand side of one instruction set (inlined into each
+    /// instance so that these loops, too, are compiled for it). Returns whether the new
+    /// state is finite and bounded.
+    #[inline(always)]
+    fn rk4_stages(&mut self, eval: impl Fn(rhs::RhsArgs<'_>)) -> bool {
         let h = self.params.dt_s;
         let t = self.time_s;
         let Self {
@@ -286,12 +327,26 @@ impl Model {
         } = self;
         let mut k = std::mem::take(&mut scratch.k);
         let mut xt = std::mem::take(&mut scratch.xt);
+        let (c, p, g, f) = (&*core, &*params, &*gust, &*flow);
         let eval = |t: (f64, Side), x: &[f64], dx: &mut [f64], scratch: &mut Scratch| {
-            rhs(core, params, gust, flow, t, x, dx, scratch)
+            eval(rhs::RhsArgs {
+                c,
+                p,
+                gust: g,
+                flow: f,
+                t,
+                x,
+                dx,
+                scratch,
+            })
         };
+        // Index loops over slices cut to one length: the bounds checks go before the loop and
+        // it vectorises (zips of zips did not).
+        let nx = x.len();
         let stage = |xt: &mut [f64], x: &[f64], k: &[f64], a: f64| {
-            for ((o, xi), ki) in xt.iter_mut().zip(x).zip(k) {
-                *o = xi + a * ki;
+            let (xt, x, k) = (&mut xt[..nx], &x[..nx], &k[..nx]);
+            for i in 0..nx {
+                xt[i] = x[i] + a * k[i];
             }
         };
         let [k0, k1, k2, k3] = &mut k;
@@ -306,15 +361,24 @@ impl Model {
         stage(&mut xt, x, k2, h);
         eval((t + h, Side::Left), &xt, k3, scratch);
         let w = h / 6.0;
-        for ((((xi, a), b), c), d) in x.iter_mut().zip(&*k0).zip(&*k1).zip(&*k2).zip(&*k3) {
-            *xi += w * (a + 2.0 * (b + c) + d);
+        let (a, b, c, d) = (&k0[..nx], &k1[..nx], &k2[..nx], &k3[..nx]);
+        let xs = &mut x[..nx];
+        for i in 0..nx {
+            xs[i] += w * (a[i] + 2.0 * (b[i] + c[i]) + d[i]);
         }
         scratch.k = k;
         scratch.xt = xt;
-        self.steps += 1;
-        // Time from the step count, so long runs do not accumulate rounding.
-        self.time_s = self.steps as f64 * h;
-        self.check_bounded()
+        // AND-reductions of comparisons (false for NaN) vectorise, where a float sum or max
+        // is one chain of dependent operations in the order written.
+        let n = core.n;
+        let mut sound = true;
+        for v in xs.iter() {
+            sound &= v.abs() <= f64::MAX;
+        }
+        for v in &xs[..n] {
+            sound &= v.abs() <= AMPLITUDE_BOUND;
+        }
+        sound
     }
 
     /// Advances until the model time reaches `t_end_s` (whole steps).
@@ -325,18 +389,9 @@ impl Model {
         Ok(())
     }
 
-    fn check_bounded(&self) -> Result<(), ModelError> {
+    /// The error naming the first non-finite or unbounded state (the step found one).
+    fn bad_state(&self) -> Result<(), ModelError> {
         let n = self.core.n;
-        // Fast path: AND-reductions of comparisons (false for NaN) vectorise, where a float sum
-        // or max is one chain of dependent operations in the order written; the name is
-        // looked for only when a state is bad.
-        let finite = self.x.iter().fold(true, |ok, v| ok & (v.abs() <= f64::MAX));
-        let bounded = self.x[..n]
-            .iter()
-            .fold(true, |ok, v| ok & (v.abs() <= AMPLITUDE_BOUND));
-        if finite && bounded {
-            return Ok(());
-        }
         for (i, &v) in self.x.iter().enumerate() {
             let bad = !v.is_finite() || (i < n && v.abs() > AMPLITUDE_BOUND);
             if bad {
@@ -639,6 +694,7 @@ fn build_core(p: &ModelParams, s: &Structure, gust: &GustInput) -> Result<Core, 
         aero_on,
         munk_volume_m3,
         extra_damping: vec![0.0; n],
+        simd: Simd::detect(),
         coupling: coupling_terms(s),
     })
 }

@@ -8,17 +8,15 @@
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
-/// Strips per value: two doubles fill an SSE2 register, the x86-64 baseline, and the paper's
-/// ten strips are five whole values.
-pub(super) const LANES: usize = 2;
-
+/// L strips as one value: two fill an SSE2 register (the x86-64 baseline; the paper's ten
+/// strips are five whole values), four an AVX2 one.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct Lanes(pub(super) [f64; LANES]);
+pub(super) struct Lanes<const L: usize>(pub(super) [f64; L]);
 
-impl Lanes {
+impl<const L: usize> Lanes<L> {
     #[inline(always)]
     pub(super) fn splat(v: f64) -> Self {
-        Self([v; LANES])
+        Self([v; L])
     }
 
     /// Strips i.. of a row. Past the row's end the last strip is repeated: its lanes then
@@ -26,19 +24,23 @@ impl Lanes {
     /// and `store` drops them.
     #[inline(always)]
     pub(super) fn load(row: &[f64], i: usize) -> Self {
-        match row.get(i..i + LANES) {
-            Some(c) => Self(std::array::from_fn(|k| c[k])),
+        let mut v = [0.0; L];
+        match row.get(i..i + L) {
+            Some(c) => v.copy_from_slice(c),
             None => {
                 let last = row.len().saturating_sub(1);
-                Self(std::array::from_fn(|k| row[(i + k).min(last)]))
+                for k in 0..L {
+                    v[k] = row[(i + k).min(last)];
+                }
             }
         }
+        Self(v)
     }
 
     /// Writes the lanes that are strips of the row.
     #[inline(always)]
     pub(super) fn store(self, row: &mut [f64], i: usize) {
-        match row.get_mut(i..i + LANES) {
+        match row.get_mut(i..i + L) {
             Some(c) => c.copy_from_slice(&self.0),
             None => {
                 for (k, v) in self.0.iter().enumerate() {
@@ -50,36 +52,37 @@ impl Lanes {
         }
     }
 
-    #[inline(always)]
-    fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
-        Self(std::array::from_fn(|k| f(self.0[k], o.0[k])))
-    }
-
-    #[inline(always)]
-    pub(super) fn map(self, f: impl Fn(f64) -> f64) -> Self {
-        Self(std::array::from_fn(|k| f(self.0[k])))
-    }
-
     /// `f64::max` per lane.
     #[inline(always)]
-    pub(super) fn max(self, o: Self) -> Self {
-        self.zip(o, f64::max)
+    pub(super) fn max(mut self, o: Self) -> Self {
+        for k in 0..L {
+            self.0[k] = self.0[k].max(o.0[k]);
+        }
+        self
     }
 
     /// Whether |lane| > limit in any lane.
     #[inline(always)]
     pub(super) fn any_abs_above(self, limit: f64) -> bool {
-        self.0.iter().fold(false, |any, v| any | (v.abs() > limit))
+        let mut any = false;
+        for k in 0..L {
+            any |= self.0[k].abs() > limit;
+        }
+        any
     }
 
     /// Whether |lane| < limit in every lane.
     #[inline(always)]
     pub(super) fn all_abs_below(self, limit: f64) -> bool {
-        self.0.iter().fold(true, |all, v| all & (v.abs() < limit))
+        let mut all = true;
+        for k in 0..L {
+            all &= self.0[k].abs() < limit;
+        }
+        all
     }
 }
 
-impl From<f64> for Lanes {
+impl<const L: usize> From<f64> for Lanes<L> {
     #[inline(always)]
     fn from(v: f64) -> Self {
         Self::splat(v)
@@ -88,25 +91,33 @@ impl From<f64> for Lanes {
 
 macro_rules! lane_op {
     ($tr:ident, $f:ident, $op:tt) => {
-        impl $tr for Lanes {
-            type Output = Lanes;
+        impl<const L: usize> $tr for Lanes<L> {
+            type Output = Lanes<L>;
             #[inline(always)]
-            fn $f(self, o: Lanes) -> Lanes {
-                self.zip(o, |a, b| a $op b)
+            fn $f(mut self, o: Lanes<L>) -> Lanes<L> {
+                // Plain index loops: no closure or `array::from_fn` that could stay an
+                // out-of-line call (one per operation) inside the AVX2 instance.
+                for k in 0..L {
+                    self.0[k] $op o.0[k];
+                }
+                self
             }
         }
     };
 }
-lane_op!(Add, add, +);
-lane_op!(Sub, sub, -);
-lane_op!(Mul, mul, *);
-lane_op!(Div, div, /);
+lane_op!(Add, add, +=);
+lane_op!(Sub, sub, -=);
+lane_op!(Mul, mul, *=);
+lane_op!(Div, div, /=);
 
-impl Neg for Lanes {
-    type Output = Lanes;
+impl<const L: usize> Neg for Lanes<L> {
+    type Output = Lanes<L>;
     #[inline(always)]
-    fn neg(self) -> Lanes {
-        self.map(|v| -v)
+    fn neg(mut self) -> Lanes<L> {
+        for k in 0..L {
+            self.0[k] = -self.0[k];
+        }
+        self
     }
 }
 
@@ -117,26 +128,31 @@ mod tests {
     #[test]
     fn loads_past_the_end_repeat_the_last_strip_and_stores_drop_them() {
         let row = [1.0, 2.0, 3.0];
-        assert_eq!(Lanes::load(&row, 0).0[..2], [1.0, 2.0]);
-        let tail = Lanes::load(&row, 2);
-        assert!(tail.0.iter().all(|&v| v == 3.0));
+        assert_eq!(Lanes::<2>::load(&row, 0).0, [1.0, 2.0]);
+        assert_eq!(Lanes::<2>::load(&row, 2).0, [3.0, 3.0]);
+        assert_eq!(Lanes::<4>::load(&row, 0).0, [1.0, 2.0, 3.0, 3.0]);
         let mut out = [0.0; 3];
-        Lanes::splat(7.0).store(&mut out, 2);
+        Lanes::<2>::splat(7.0).store(&mut out, 2);
         assert_eq!(out, [0.0, 0.0, 7.0]);
-        Lanes::load(&row, 0).store(&mut out, 0);
-        assert_eq!(out[..2], [1.0, 2.0]);
+        Lanes::<4>::load(&row, 0).store(&mut out, 0);
+        assert_eq!(out, row);
     }
 
-    #[test]
-    fn lanes_are_the_scalar_operations() {
-        let a = Lanes(std::array::from_fn(|k| 0.3 + k as f64 * 1.7));
-        let b = Lanes(std::array::from_fn(|k| -1.1 + k as f64 * 0.9));
+    fn scalar_operations<const L: usize>() {
+        let a = Lanes::<L>(std::array::from_fn(|k| 0.3 + k as f64 * 1.7));
+        let b = Lanes::<L>(std::array::from_fn(|k| -1.1 + k as f64 * 0.9));
         let r = (a * b - a / b + a).max(-b);
-        for k in 0..LANES {
+        for k in 0..L {
             let (x, y) = (a.0[k], b.0[k]);
             assert_eq!(r.0[k].to_bits(), (x * y - x / y + x).max(-y).to_bits());
         }
         assert!(a.any_abs_above(1.0) && !a.any_abs_above(100.0));
-        assert!(b.all_abs_below(2.0) && !b.all_abs_below(0.5));
+        assert!(b.all_abs_below(2.0 + L as f64) && !b.all_abs_below(0.5));
+    }
+
+    #[test]
+    fn lanes_are_the_scalar_operations() {
+        scalar_operations::<2>();
+        scalar_operations::<4>();
     }
 }

@@ -1,6 +1,6 @@
 //! dx/dt = f(t, x): the hot path of every simulation (four calls per RK4 step).
 //!
-//! The strips are processed `LANES` at a time as packed values (`lanes.rs`), kinematics,
+//! The strips are processed L at a time as packed values (`lanes.rs`), kinematics,
 //! loads and their tilt in one pass, with the configuration branches outside the arithmetic;
 //! the rare paths (stall, large inflow angles) run only when a strip needs them. The
 //! aerodynamic states are stored by kind ([kind * Na + strip]) so that a row of strips loads
@@ -8,7 +8,8 @@
 
 use std::ops::{Mul, Sub};
 
-use super::lanes::{LANES, Lanes};
+use super::lanes::Lanes;
+use super::simd::Simd;
 use super::{AERO_STATES, Core, Flow, MIN_AIRSPEED_MPS};
 use crate::aero::{Polar, stall_coefficients};
 use crate::gust::{GustInput, Side};
@@ -179,6 +180,18 @@ fn dim<const K: usize>(runtime: usize) -> usize {
     if K == 0 { runtime } else { K }
 }
 
+/// One right-hand-side evaluation's inputs and outputs.
+pub(super) struct RhsArgs<'a> {
+    pub(super) c: &'a Core,
+    pub(super) p: &'a ModelParams,
+    pub(super) gust: &'a GustInput,
+    pub(super) flow: &'a Flow,
+    pub(super) t: (f64, Side),
+    pub(super) x: &'a [f64],
+    pub(super) dx: &'a mut [f64],
+    pub(super) scratch: &'a mut Scratch,
+}
+
 /// dx/dt = f(t, x). Fills `scratch.qddot` and `scratch.force` as by-products.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn rhs(
@@ -191,26 +204,60 @@ pub(super) fn rhs(
     dx: &mut [f64],
     scratch: &mut Scratch,
 ) {
-    match (c.n, c.na) {
-        (6, 10) => rhs_sized::<6, 10>(c, p, gust, flow, t, x, dx, scratch),
-        // The paper configuration with the bi-beam's second mode (the virtual rig's truth).
-        (7, 10) => rhs_sized::<7, 10>(c, p, gust, flow, t, x, dx, scratch),
-        _ => rhs_sized::<0, 0>(c, p, gust, flow, t, x, dx, scratch),
+    let args = RhsArgs {
+        c,
+        p,
+        gust,
+        flow,
+        t,
+        x,
+        dx,
+        scratch,
+    };
+    match c.simd {
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx2(cpu) => super::simd::rhs_avx2(cpu, args),
+        Simd::Baseline => rhs_baseline(args),
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+/// The right-hand side in the target's baseline instruction set: two strips per value, five
+/// values a block (the paper's ten strips).
+pub(super) fn rhs_baseline(args: RhsArgs<'_>) {
+    rhs_width::<2, 5>(args)
+}
+
+/// The right-hand side with AVX2 code generation: four strips per value, three values a
+/// block (the paper's ten strips and two repeated ones).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+pub(super) fn rhs_avx2_body(args: RhsArgs<'_>) {
+    rhs_width::<4, 3>(args)
+}
+
+/// L strips per value, B values per block.
 #[inline(always)]
-fn rhs_sized<const N: usize, const NA: usize>(
-    c: &Core,
-    p: &ModelParams,
-    gust: &GustInput,
-    flow: &Flow,
-    (t, side): (f64, Side),
-    x: &[f64],
-    dx: &mut [f64],
-    scratch: &mut Scratch,
-) {
+fn rhs_width<const L: usize, const B: usize>(args: RhsArgs<'_>) {
+    match (args.c.n, args.c.na) {
+        (6, 10) => rhs_sized::<6, 10, L, B>(args),
+        // The paper configuration with the bi-beam's second mode (the virtual rig's truth).
+        (7, 10) => rhs_sized::<7, 10, L, B>(args),
+        _ => rhs_sized::<0, 0, L, B>(args),
+    }
+}
+
+#[inline(always)]
+fn rhs_sized<const N: usize, const NA: usize, const L: usize, const B: usize>(args: RhsArgs<'_>) {
+    let RhsArgs {
+        c,
+        p,
+        gust,
+        flow,
+        t: (t, side),
+        x,
+        dx,
+        scratch,
+    } = args;
     let n = dim::<N>(c.n);
     let (nv, nw) = (c.nv, c.nw);
     let na = dim::<NA>(c.na);
@@ -234,7 +281,7 @@ fn rhs_sized<const N: usize, const NA: usize>(
             scratch.gust_cache = (t, side, a, r);
             (a, r)
         };
-        any_stall = strip_loads::<N, NA>(
+        any_stall = strip_loads::<N, NA, L, B>(
             c,
             p,
             flow,
@@ -298,7 +345,7 @@ fn rhs_sized<const N: usize, const NA: usize>(
 }
 
 /// Strip kinematics, ONERA attached-flow loads and the circulation derivative (row 0 of the
-/// aerodynamic states), `LANES` strips at a time. Returns whether any strip is past the static
+/// aerodynamic states), L strips at a time in blocks of B values. Returns whether any strip is past the static
 /// stall angle.
 ///
 /// Each strip's arithmetic is the scalar expression of numerics revision 3, operation for
@@ -306,7 +353,7 @@ fn rhs_sized<const N: usize, const NA: usize>(
 /// the lanes change no bit.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn strip_loads<const N: usize, const NA: usize>(
+fn strip_loads<const N: usize, const NA: usize, const L: usize, const B: usize>(
     c: &Core,
     p: &ModelParams,
     flow: &Flow,
@@ -343,64 +390,105 @@ fn strip_loads<const N: usize, const NA: usize>(
     let cols = &c.strip_cols[..n * na];
     let stall_angle = p.aero.polar.stall_angle_rad;
     let lift_tilt = p.aero.lift_tilt;
-    let v = Lanes::splat;
+    let v = Lanes::<L>::splat;
     let mut any_stall = false;
-    for i in (0..na).step_by(LANES) {
-        let zero = v(0.0);
+    // Each quantity is a pass over a block of lane values, so the passes' operations are
+    // independent across the block (the divisions pipeline, nothing waits on one strip)
+    // and the block's constant size lets every pass unroll into registers.
+    // One value per chunk of the block, by an index loop (no closures or `array::from_fn`,
+    // which can stay out-of-line calls in the AVX2 instance).
+    macro_rules! blk {
+        (|$c:ident| $e:expr) => {{
+            let mut out = [v(0.0); B];
+            for $c in 0..B {
+                out[$c] = $e;
+            }
+            out
+        }};
+    }
+    for i0 in (0..na).step_by(B * L) {
+        macro_rules! load {
+            ($row:expr, $c:expr) => {
+                Lanes::<L>::load($row, i0 + $c * L)
+            };
+        }
+        let zero = [v(0.0); B];
         let (mut wdot, mut vdot, mut phi, mut phidot) = (zero, zero, zero, zero);
-        let col = |j: usize| Lanes::load(&cols[j * na..(j + 1) * na], i);
         for j in 0..nv {
-            vdot = vdot + v(span * qd[j]) * col(j);
+            let (g, col) = (v(span * qd[j]), &cols[j * na..(j + 1) * na]);
+            for c in 0..B {
+                vdot[c] = vdot[c] + g * load!(col, c);
+            }
         }
         for j in nv..nv + nw {
-            wdot = wdot + v(span * qd[j]) * col(j);
+            let (g, col) = (v(span * qd[j]), &cols[j * na..(j + 1) * na]);
+            for c in 0..B {
+                wdot[c] = wdot[c] + g * load!(col, c);
+            }
         }
         for j in nv + nw..n {
-            let cj = col(j);
-            phi = phi + v(q[j]) * cj;
-            phidot = phidot + v(qd[j]) * cj;
+            let (gq, gqd, col) = (v(q[j]), v(qd[j]), &cols[j * na..(j + 1) * na]);
+            for c in 0..B {
+                let cj = load!(col, c);
+                phi[c] = phi[c] + gq * cj;
+                phidot[c] = phidot[c] + gqd * cj;
+            }
         }
-        let gw = Lanes::load(gust_w, i);
-        let gc = Lanes::load(g_circ, i);
-        let ur = (v(u) + v(lag_gain) * vdot).max(v(0.1 * u));
-        let ag = gw * v(ag0);
-        let agr = gw * v(ag0_rate);
-        let w0 = ur * (v(theta0) + phi + ag) - wdot - v(0.5 * b) * phidot;
-        let w1 = v(b) * phidot;
-        let inv_ur = v(1.0) / ur;
-        let alpha = w0 * inv_ur;
-        let circ_drive = v(o.lift_slope_per_rad) * w0 + v(o.sigma_l) * w1;
-        let gl1 = gc + v(o.alpha_l) * circ_drive;
-        let w0dot_na = ur * (phidot + agr);
-        let lift = v(half_rho_c) * (ur * (gl1 + Lanes::load(g_lift, i)) + v(o.s_l * b) * w0dot_na);
-        let mc4 = v(half_rho_c * chord)
-            * (ur * ur * v(cm0)
-                + ur * Lanes::load(g_mom, i)
-                + v(o.sigma_m_prime * b) * w0dot_na
-                + v(o.sigma_m) * ur * w1);
-        let drag = v(half_rho_c) * (ur * ur * v(cd0) + ur * Lanes::load(g_drag, i));
-        let (fw, fv) = if !lift_tilt {
-            (lift, -drag)
-        } else {
-            let phi_in = v(theta0) + ag - wdot * v(inv_u);
-            // Per lane the series or libm exactly as `small_sin_cos` chooses.
-            let (sn, cs) = if phi_in.all_abs_below(SERIES_LIMIT_RAD) {
-                series_sin_cos(phi_in)
+        let gw = blk!(|c| load!(gust_w, c));
+        let gc = blk!(|c| load!(g_circ, c));
+        let ur = blk!(|c| (v(u) + v(lag_gain) * vdot[c]).max(v(0.1 * u)));
+        let ag = blk!(|c| gw[c] * v(ag0));
+        let agr = blk!(|c| gw[c] * v(ag0_rate));
+        let w0 = blk!(|c| ur[c] * (v(theta0) + phi[c] + ag[c]) - wdot[c] - v(0.5 * b) * phidot[c]);
+        let w1 = blk!(|c| v(b) * phidot[c]);
+        let alpha = blk!(|c| w0[c] * (v(1.0) / ur[c]));
+        let circ_drive = blk!(|c| v(o.lift_slope_per_rad) * w0[c] + v(o.sigma_l) * w1[c]);
+        let w0dot_na = blk!(|c| ur[c] * (phidot[c] + agr[c]));
+        let lift = blk!(|c| {
+            let gl1 = gc[c] + v(o.alpha_l) * circ_drive[c];
+            v(half_rho_c) * (ur[c] * (gl1 + load!(g_lift, c)) + v(o.s_l * b) * w0dot_na[c])
+        });
+        let mea = blk!(|c| {
+            let (ur, w1) = (ur[c], w1[c]);
+            let mc4 = v(half_rho_c * chord)
+                * (ur * ur * v(cm0)
+                    + ur * load!(g_mom, c)
+                    + v(o.sigma_m_prime * b) * w0dot_na[c]
+                    + v(o.sigma_m) * ur * w1);
+            mc4 + v(0.25 * chord) * lift[c]
+        });
+        let drag = blk!(|c| v(half_rho_c) * (ur[c] * ur[c] * v(cd0) + ur[c] * load!(g_drag, c)));
+        let dc = blk!(|c| {
+            v(o.lambda_l) * ur[c] * v(inv_b) * (v(1.0 - o.alpha_l) * circ_drive[c] - gc[c])
+        });
+        for c in 0..B {
+            let (lift, drag) = (lift[c], drag[c]);
+            let (fw, fv) = if !lift_tilt {
+                (lift, -drag)
             } else {
-                let sc = phi_in.0.map(small_sin_cos);
-                (Lanes(sc.map(|p| p.0)), Lanes(sc.map(|p| p.1)))
+                let phi_in = v(theta0) + ag[c] - wdot[c] * v(inv_u);
+                // Per lane the series or libm exactly as `small_sin_cos` chooses.
+                let (sn, cs) = if phi_in.all_abs_below(SERIES_LIMIT_RAD) {
+                    series_sin_cos(phi_in)
+                } else {
+                    let (mut sn, mut cs) = (v(0.0), v(0.0));
+                    for k in 0..L {
+                        (sn.0[k], cs.0[k]) = small_sin_cos(phi_in.0[k]);
+                    }
+                    (sn, cs)
+                };
+                (lift * cs + drag * sn, lift * sn - drag * cs)
             };
-            (lift * cs + drag * sn, lift * sn - drag * cs)
-        };
-        ur.store(s.ur, i);
-        alpha.store(s.alpha, i);
-        w0dot_na.store(s.w0dot_na, i);
-        fw.store(s.fw, i);
-        fv.store(s.fv, i);
-        (mc4 + v(0.25 * chord) * lift).store(s.mea, i);
-        let d = v(o.lambda_l) * ur * v(inv_b) * (v(1.0 - o.alpha_l) * circ_drive - gc);
-        d.store(dcirc, i);
-        any_stall |= alpha.any_abs_above(stall_angle);
+            let i = i0 + c * L;
+            ur[c].store(s.ur, i);
+            alpha[c].store(s.alpha, i);
+            w0dot_na[c].store(s.w0dot_na, i);
+            fw.store(s.fw, i);
+            fv.store(s.fv, i);
+            mea[c].store(s.mea, i);
+            dc[c].store(dcirc, i);
+            any_stall |= alpha[c].any_abs_above(stall_angle);
+        }
     }
 
     // The polar is exactly linear below the stall angle, so the deficits are exactly zero
@@ -532,12 +620,37 @@ mod tests {
                 scratch,
                 ..
             } = &mut m;
-            let at = (0.013, Side::Right);
-            rhs_sized::<6, 10>(core, params, gust, &flow, at, &x, &mut a, scratch);
-            rhs_sized::<0, 0>(core, params, gust, &flow, at, &x, &mut b, scratch);
+            let t = (0.013, Side::Right);
+            let (c, p, g) = (&*core, &*params, &*gust);
+            macro_rules! eval {
+                ($f:expr, $dx:expr) => {
+                    $f(RhsArgs {
+                        c,
+                        p,
+                        gust: g,
+                        flow: &flow,
+                        t,
+                        x: &x,
+                        dx: $dx,
+                        scratch,
+                    })
+                };
+            }
+            eval!(rhs_sized::<6, 10, 2, 5>, &mut a);
+            eval!(rhs_sized::<0, 0, 2, 5>, &mut b);
             let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&a), bits(&b), "theta0 = {theta0_rad}");
             assert!(a.iter().all(|v| v.is_finite()));
+            // Other widths and blocks, and the AVX2 code where the CPU has it: same bits.
+            eval!(rhs_sized::<6, 10, 4, 3>, &mut b);
+            assert_eq!(bits(&a), bits(&b), "4 lanes, theta0 = {theta0_rad}");
+            eval!(rhs_sized::<0, 0, 2, 1>, &mut b);
+            assert_eq!(bits(&a), bits(&b), "1-value blocks, theta0 = {theta0_rad}");
+            #[cfg(target_arch = "x86_64")]
+            if let Simd::Avx2(cpu) = Simd::detect() {
+                eval!(|args| crate::system::simd::rhs_avx2(cpu, args), &mut b);
+                assert_eq!(bits(&a), bits(&b), "AVX2, theta0 = {theta0_rad}");
+            }
         }
     }
 }
