@@ -4,9 +4,8 @@
 //! State layout: [q (n), q_dot (n), then the aerodynamic states by kind, each a row over the
 //! strips: G~_L, G_L2, G_L2', G_M2, G_M2', G_D2, G_D2' (entry 2n + kind * Na + strip).
 
-use nalgebra::DMatrix;
-
 mod export;
+mod lane_matrix;
 mod lanes;
 mod rhs;
 mod simd;
@@ -18,6 +17,7 @@ fn rk4_avx2_body(m: &mut Model) -> bool {
     m.rk4_stages(|args| rhs_avx2_body(args))
 }
 pub use export::{HarmonicGust, RhsData};
+use lane_matrix::LaneMatrix;
 #[cfg(target_arch = "x86_64")]
 use rhs::rhs_avx2_body;
 use rhs::{Scratch, rhs};
@@ -83,11 +83,11 @@ struct Core {
     tipacc_f: Vec<f64>,
     gust_w: Vec<f64>,
     gust_tip: f64,
-    /// Inverse of structural + apparent mass, row-major.
-    minv: Vec<f64>,
-    /// [K C] row-major (n x 2n), so the restoring force is one dot product with [q; q_dot].
-    /// The damping diagonal includes the extra damping below.
-    kc: Vec<f64>,
+    /// Inverse of structural + apparent mass.
+    minv: LaneMatrix,
+    /// [K C] (n x 2n), so the restoring force is one product with [q; q_dot]. The damping
+    /// diagonal includes the extra damping below.
+    kc: LaneMatrix,
     /// Structural damping diagonal, kept so that the extra damping can be re-applied.
     damping_diag: Vec<f64>,
     aero_on: bool,
@@ -238,7 +238,7 @@ impl Model {
         self.core.extra_damping.copy_from_slice(c);
         let n = self.core.n;
         for (r, e) in c.iter().enumerate() {
-            self.core.kc[r * 2 * n + n + r] = self.core.damping_diag[r] + e;
+            self.core.kc.set(r, n + r, self.core.damping_diag[r] + e);
         }
         self.scratch.k0_current = false;
         Ok(())
@@ -645,15 +645,6 @@ fn build_core(p: &ModelParams, s: &Structure, gust: &GustInput) -> Result<Core, 
         .map(|c| c.inverse())
         .or_else(|| mtot.clone().try_inverse())
         .ok_or(ModelError::SingularMass)?;
-    let flat = |m: &DMatrix<f64>| -> Vec<f64> {
-        let mut v = vec![0.0; n * n];
-        for r in 0..n {
-            for c in 0..n {
-                v[r * n + c] = m[(r, c)];
-            }
-        }
-        v
-    };
     let munk_volume_m3 = if p.tip.munk_moment {
         tip_body_volume_m3(&p.tip)
     } else {
@@ -679,17 +670,14 @@ fn build_core(p: &ModelParams, s: &Structure, gust: &GustInput) -> Result<Core, 
         tipacc_f: at(p.sensors.tip_accel_station),
         gust_w,
         gust_tip,
-        minv: flat(&minv),
-        kc: (0..n * 2 * n)
-            .map(|i| {
-                let (r, c) = (i / (2 * n), i % (2 * n));
-                if c < n {
-                    s.stiffness[(r, c)]
-                } else {
-                    s.damping[(r, c - n)]
-                }
-            })
-            .collect(),
+        minv: LaneMatrix::new(n, n, |r, c| minv[(r, c)]),
+        kc: LaneMatrix::new(n, 2 * n, |r, c| {
+            if c < n {
+                s.stiffness[(r, c)]
+            } else {
+                s.damping[(r, c - n)]
+            }
+        }),
         damping_diag: (0..n).map(|r| s.damping[(r, r)]).collect(),
         aero_on,
         munk_volume_m3,

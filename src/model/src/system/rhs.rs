@@ -110,23 +110,22 @@ impl Scratch {
 }
 
 /// Dot product with four independent partial sums: a single running sum is one long chain
-/// of dependent additions that neither pipelines nor vectorises, and these dot products
-/// (generalized forces, [K C] rows, the mass inverse) dominate the right-hand side.
-#[inline]
+/// of dependent additions that neither pipelines nor vectorises. `LaneMatrix::dot_rows`
+/// computes the same sums with rows as lanes.
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let len = a.len().min(b.len());
     let (a, b) = (&a[..len], &b[..len]);
     let mut acc = [0.0f64; 4];
-    let (ac, ar) = a.split_at(len - len % 4);
-    let (bc, br) = b.split_at(len - len % 4);
-    for (x, y) in ac.chunks_exact(4).zip(bc.chunks_exact(4)) {
+    let body = len - len % 4;
+    for i in (0..body).step_by(4) {
         for k in 0..4 {
-            acc[k] += x[k] * y[k];
+            acc[k] += a[i + k] * b[i + k];
         }
     }
     let mut tail = 0.0;
-    for (x, y) in ar.iter().zip(br) {
-        tail += x * y;
+    for i in body..len {
+        tail += a[i] * b[i];
     }
     (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
 }
@@ -295,15 +294,17 @@ fn rhs_sized<const N: usize, const NA: usize, const L: usize, const B: usize>(ar
         let s = scratch.strips.rows(na);
         let gw = c.span * c.span * c.strip_weight;
         let gm = c.span * c.strip_weight;
-        for (j, f) in scratch.force.iter_mut().enumerate() {
-            let col = &c.strip_cols[j * na..(j + 1) * na];
-            *f = if j < nv {
-                gw * dot(col, s.fv)
-            } else if j < nv + nw {
-                gw * dot(col, s.fw)
-            } else {
-                gm * dot(col, s.mea)
-            };
+        let force = &mut scratch.force[..n];
+        let (fv, fw, mea) = (&*s.fv, &*s.fw, &*s.mea);
+        let col = |j: usize| &c.strip_cols[j * na..(j + 1) * na];
+        for j in 0..nv {
+            force[j] = gw * dot(col(j), fv);
+        }
+        for j in nv..nv + nw {
+            force[j] = gw * dot(col(j), fw);
+        }
+        for j in nv + nw..n {
+            force[j] = gm * dot(col(j), mea);
         }
         if c.munk_volume_m3 > 0.0 {
             add_munk_moment(c, flow, ag0, q, qd, &mut scratch.force);
@@ -322,12 +323,17 @@ fn rhs_sized<const N: usize, const NA: usize, const L: usize, const B: usize>(ar
         nl[b] += t * v * f;
         nl[k] += t * v * w;
     }
+    // Rows as lanes (`lane_matrix.rs`): the same bits as one dot product per row.
     let qqd = &x[..2 * n];
-    for (r, nl) in scratch.nl.iter_mut().enumerate() {
-        *nl = scratch.force[r] - *nl - dot(&c.kc[r * 2 * n..(r + 1) * 2 * n], qqd);
+    let force = &scratch.force[..n];
+    for r0 in (0..n).step_by(L) {
+        let kx = c.kc.dot_rows::<L>(n, r0, 2 * n, qqd);
+        (Lanes::<L>::load(force, r0) - Lanes::load(nl, r0) - kx).store(nl, r0);
     }
-    for (r, qdd) in scratch.qddot.iter_mut().enumerate() {
-        *qdd = dot(&c.minv[r * n..(r + 1) * n], &scratch.nl);
+    let nl = &*nl;
+    let qddot = &mut scratch.qddot[..n];
+    for r0 in (0..n).step_by(L) {
+        c.minv.dot_rows::<L>(n, r0, n, nl).store(qddot, r0);
     }
     dx[n..2 * n].copy_from_slice(&scratch.qddot);
 
