@@ -85,6 +85,8 @@ pub(super) struct Scratch {
     pub(super) xt: Vec<f64>,
     pub(super) force: Vec<f64>,
     pub(super) nl: Vec<f64>,
+    /// [K C] [q; qd], computed before the strips.
+    pub(super) kx: Vec<f64>,
     pub(super) qddot: Vec<f64>,
     pub(super) strips: StripWork,
     /// (t, side, alpha_G0, rate) of the last gust evaluation.
@@ -101,6 +103,7 @@ impl Scratch {
             xt: vec![0.0; nx],
             force: vec![0.0; n],
             nl: vec![0.0; n],
+            kx: vec![0.0; n],
             qddot: vec![0.0; n],
             strips: StripWork::new(na),
             gust_cache: (f64::NAN, Side::Right, 0.0, 0.0),
@@ -267,6 +270,27 @@ fn rhs_sized<const N: usize, const NA: usize, const L: usize, const B: usize>(ar
     dx[..n].copy_from_slice(qd);
     let u = flow.airspeed_mps;
     let aero_active = c.aero_on && u > MIN_AIRSPEED_MPS;
+
+    // What depends on the state alone comes first, so that it runs while the strips' longer
+    // chain does, and only the sums that need the strip loads are left after them: the
+    // restoring force [K C] [q; qd] (rows as lanes, `lane_matrix.rs`: the bits of one dot
+    // product per row) and the structural coupling f_NL(q), the same products in the same
+    // order as `Structure::coupling_force`.
+    let qqd = &x[..2 * n];
+    let kx = &mut scratch.kx[..n];
+    for r0 in (0..n).step_by(L) {
+        c.kc.dot_rows::<L>(n, r0, 2 * n, qqd).store(kx, r0);
+    }
+    let nl = &mut scratch.nl[..n];
+    nl.fill(0.0);
+    for &(a, b, k, t) in &c.coupling {
+        let (v, w, f) = (q[a], q[b], q[k]);
+        nl[a] += t * w * f;
+        nl[b] += t * v * f;
+        nl[k] += t * v * w;
+    }
+
+    let force = &mut scratch.force[..n];
     let mut any_stall = false;
     if aero_active {
         // RK4 evaluates the two midpoint stages at the same time, and a step's last stage is
@@ -280,6 +304,7 @@ fn rhs_sized<const N: usize, const NA: usize, const L: usize, const B: usize>(ar
             scratch.gust_cache = (t, side, a, r);
             (a, r)
         };
+        let munk = (c.munk_volume_m3 > 0.0).then(|| munk_moment::<N>(c, flow, ag0, q, qd));
         any_stall = strip_loads::<N, NA, L, B>(
             c,
             p,
@@ -294,7 +319,6 @@ fn rhs_sized<const N: usize, const NA: usize, const L: usize, const B: usize>(ar
         let s = scratch.strips.rows(na);
         let gw = c.span * c.span * c.strip_weight;
         let gm = c.span * c.strip_weight;
-        let force = &mut scratch.force[..n];
         let (fv, fw, mea) = (&*s.fv, &*s.fw, &*s.mea);
         let col = |j: usize| &c.strip_cols[j * na..(j + 1) * na];
         for j in 0..nv {
@@ -306,29 +330,20 @@ fn rhs_sized<const N: usize, const NA: usize, const L: usize, const B: usize>(ar
         for j in nv + nw..n {
             force[j] = gm * dot(col(j), mea);
         }
-        if c.munk_volume_m3 > 0.0 {
-            add_munk_moment(c, flow, ag0, q, qd, &mut scratch.force);
+        if let Some(dm) = munk {
+            // The tip body's moment on the torsion modes.
+            for k in nv + nw..n {
+                force[k] += c.tip_f[k] * dm;
+            }
         }
     } else {
-        scratch.force.iter_mut().for_each(|f| *f = 0.0);
+        force.fill(0.0);
     }
 
     // Structure: M_tot qdd = Q - [K C] [q; qd] - f_NL(q).
-    // The same products, in the same order, as `Structure::coupling_force`.
-    let nl = &mut scratch.nl[..n];
-    nl.fill(0.0);
-    for &(a, b, k, t) in &c.coupling {
-        let (v, w, f) = (q[a], q[b], q[k]);
-        nl[a] += t * w * f;
-        nl[b] += t * v * f;
-        nl[k] += t * v * w;
-    }
-    // Rows as lanes (`lane_matrix.rs`): the same bits as one dot product per row.
-    let qqd = &x[..2 * n];
-    let force = &scratch.force[..n];
+    let kx = &scratch.kx[..n];
     for r0 in (0..n).step_by(L) {
-        let kx = c.kc.dot_rows::<L>(n, r0, 2 * n, qqd);
-        (Lanes::<L>::load(force, r0) - Lanes::load(nl, r0) - kx).store(nl, r0);
+        (Lanes::<L>::load(force, r0) - Lanes::load(nl, r0) - Lanes::load(kx, r0)).store(nl, r0);
     }
     let nl = &*nl;
     let qddot = &mut scratch.qddot[..n];
@@ -516,22 +531,21 @@ fn strip_loads<const N: usize, const NA: usize, const L: usize, const B: usize>(
     any_stall
 }
 
-/// Munk moment of the tip slender body, on the torsion modes.
-fn add_munk_moment(c: &Core, flow: &Flow, ag0: f64, q: &[f64], qd: &[f64], force: &mut [f64]) {
-    let (nv, nw, n) = (c.nv, c.nw, c.n);
+/// Munk moment of the tip slender body (N m), which acts on the torsion modes.
+#[inline(always)]
+fn munk_moment<const N: usize>(c: &Core, flow: &Flow, ag0: f64, q: &[f64], qd: &[f64]) -> f64 {
+    let (nv, nw, n) = (c.nv, c.nw, dim::<N>(c.n));
+    let (q, qd, tip_f) = (&q[..n], &qd[..n], &c.tip_f[..n]);
     let u = flow.airspeed_mps;
     let (mut phi_t, mut wdot_t) = (0.0, 0.0);
     for k in nv + nw..n {
-        phi_t += c.tip_f[k] * q[k];
+        phi_t += tip_f[k] * q[k];
     }
     for j in nv..nv + nw {
-        wdot_t += c.tip_f[j] * qd[j];
+        wdot_t += tip_f[j] * qd[j];
     }
     let alpha_b = flow.theta0_rad + phi_t + c.gust_tip * ag0 - c.span * wdot_t / u;
-    let dm = c.rho * u * u * c.munk_volume_m3 * alpha_b;
-    for k in nv + nw..n {
-        force[k] += c.tip_f[k] * dm;
-    }
+    c.rho * u * u * c.munk_volume_m3 * alpha_b
 }
 
 /// Stall states (rows 1..7), forced by W0' that now includes the accelerations just solved
