@@ -31,6 +31,9 @@ use crate::structure::{Structure, normal_modes};
 
 /// Aerodynamic states per strip.
 pub const AERO_STATES: usize = 7;
+/// Zeros after the rows of strip values, and the strip work rows' padding: a lane value (at
+/// most four strips) then loads and stores whole at any strip, with no bounds branch.
+const STRIP_PAD: usize = 4;
 /// Below this airspeed the strips carry no load (and no division by U is attempted).
 const MIN_AIRSPEED_MPS: f64 = 0.1;
 /// A modal amplitude of one span length (or one radian of twist) is far outside the beam
@@ -76,11 +79,13 @@ struct Core {
     /// Mode values at strip centres, row-major [l * n + mode].
     /// The same values column-major [mode * na + l]: strip kinematics and generalized forces
     /// then become contiguous multiply-adds over the strips.
+    /// Followed by `STRIP_PAD` zeros, so that a lane value loads whole at any strip.
     strip_cols: Vec<f64>,
     tip_f: Vec<f64>,
     root_f: Vec<f64>,
     mid_f: Vec<f64>,
     tipacc_f: Vec<f64>,
+    /// Followed by `STRIP_PAD` zeros, as `strip_cols`.
     gust_w: Vec<f64>,
     gust_tip: f64,
     /// Inverse of structural + apparent mass.
@@ -216,7 +221,7 @@ impl Model {
         gust.validate()?;
         let xs = strip_centres(self.core.na);
         let (w, tip) = gust.distribution.weights(&xs);
-        self.core.gust_w.copy_from_slice(&w);
+        self.core.gust_w[..w.len()].copy_from_slice(&w);
         self.core.gust_tip = tip;
         self.gust = gust;
         self.scratch.gust_cache.0 = f64::NAN;
@@ -483,8 +488,8 @@ impl Model {
         // The next step's first stage is this same evaluation, unless the state's time is a
         // sample of a sampled gust with another segment after it (first stages look right).
         let t = self.time_s;
-        self.scratch.k0_current =
-            self.gust.eval_side(t, Side::Left) == self.gust.eval_side(t, Side::Right);
+        self.scratch.k0_current = !self.gust.depends_on_side()
+            || self.gust.eval_side(t, Side::Left) == self.gust.eval_side(t, Side::Right);
         let c = &self.core;
         let q = &self.x[..c.n];
         let qdd = &self.scratch.qddot;
@@ -662,13 +667,14 @@ fn build_core(p: &ModelParams, s: &Structure, gust: &GustInput) -> Result<Core, 
         strip_weight: 1.0 / na as f64,
         strip_cols: (0..n * na)
             .map(|i| strip_modes[(i % na) * n + i / na])
+            .chain([0.0; STRIP_PAD])
             .collect(),
 
         tip_f: at(1.0),
         root_f: at(0.0),
         mid_f: at(p.sensors.midspan_accel_station),
         tipacc_f: at(p.sensors.tip_accel_station),
-        gust_w,
+        gust_w: gust_w.into_iter().chain([0.0; STRIP_PAD]).collect(),
         gust_tip,
         minv: LaneMatrix::new(n, n, |r, c| minv[(r, c)]),
         kc: LaneMatrix::new(n, 2 * n, |r, c| {

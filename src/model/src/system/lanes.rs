@@ -19,9 +19,9 @@ impl<const L: usize> Lanes<L> {
         Self([v; L])
     }
 
-    /// Strips i.. of a row. Past the row's end the last strip is repeated: its lanes then
-    /// compute a copy of a real strip, so any-or-all reductions over lanes are unchanged,
-    /// and `store` drops them.
+    /// Strips i.. of a row. Past the slice's end its last value is repeated; callers pass
+    /// rows that run on past the strips, so that the load is whole, and count only the
+    /// strips' lanes in reductions (`store` drops the rest).
     #[inline(always)]
     pub(super) fn load(row: &[f64], i: usize) -> Self {
         let mut v = [0.0; L];
@@ -61,21 +61,22 @@ impl<const L: usize> Lanes<L> {
         self
     }
 
-    /// Whether |lane| > limit in any lane.
+    /// Whether |lane| > limit in any of the first `lanes` lanes (the strips; lanes past the
+    /// last strip compute from whatever follows the rows and must not count).
     #[inline(always)]
-    pub(super) fn any_abs_above(self, limit: f64) -> bool {
+    pub(super) fn any_abs_above(self, limit: f64, lanes: usize) -> bool {
         let mut any = false;
-        for k in 0..L {
+        for k in 0..L.min(lanes) {
             any |= self.0[k].abs() > limit;
         }
         any
     }
 
-    /// Whether |lane| < limit in every lane.
+    /// Whether |lane| < limit in each of the first `lanes` lanes.
     #[inline(always)]
-    pub(super) fn all_abs_below(self, limit: f64) -> bool {
+    pub(super) fn all_abs_below(self, limit: f64, lanes: usize) -> bool {
         let mut all = true;
-        for k in 0..L {
+        for k in 0..L.min(lanes) {
             all &= self.0[k].abs() < limit;
         }
         all
@@ -146,8 +147,10 @@ mod tests {
             let (x, y) = (a.0[k], b.0[k]);
             assert_eq!(r.0[k].to_bits(), (x * y - x / y + x).max(-y).to_bits());
         }
-        assert!(a.any_abs_above(1.0) && !a.any_abs_above(100.0));
-        assert!(b.all_abs_below(2.0 + L as f64) && !b.all_abs_below(0.5));
+        assert!(a.any_abs_above(1.0, L) && !a.any_abs_above(100.0, L));
+        assert!(b.all_abs_below(2.0 + L as f64, L) && !b.all_abs_below(0.5, L));
+        // Only the first lanes count.
+        assert!(!a.any_abs_above(1.0, 1) && a.all_abs_below(1.0, 1));
     }
 
     #[test]

@@ -10,7 +10,7 @@ use std::ops::{Mul, Sub};
 
 use super::lanes::Lanes;
 use super::simd::Simd;
-use super::{AERO_STATES, Core, Flow, MIN_AIRSPEED_MPS};
+use super::{AERO_STATES, Core, Flow, MIN_AIRSPEED_MPS, STRIP_PAD};
 use crate::aero::{Polar, stall_coefficients};
 use crate::gust::{GustInput, Side};
 use crate::params::ModelParams;
@@ -52,15 +52,24 @@ fn take<'a>(rest: &mut &'a mut [f64], na: usize) -> &'a mut [f64] {
     a
 }
 
+/// A work row's length: the strips and `STRIP_PAD` more, so that a lane value stores whole
+/// at any strip (the padding's values are never read).
+#[inline(always)]
+fn row_len(na: usize) -> usize {
+    na + STRIP_PAD
+}
+
 impl StripWork {
     pub(super) fn new(na: usize) -> Self {
         Self {
-            buf: vec![0.0; STRIP_ROWS * na],
+            buf: vec![0.0; STRIP_ROWS * row_len(na)],
         }
     }
 
+    /// The rows, each `row_len(na)` long.
     #[inline(always)]
     fn rows(&mut self, na: usize) -> Rows<'_> {
+        let na = row_len(na);
         let mut rest = &mut self.buf[..STRIP_ROWS * na];
         Rows {
             ur: take(&mut rest, na),
@@ -402,13 +411,16 @@ fn strip_loads<const N: usize, const NA: usize, const L: usize, const B: usize>(
         0.0
     };
     let (cm0, cd0) = (p.aero.polar.cm0, p.aero.polar.cd0);
-    let g_circ = &aero[..na];
-    let g_lift = &aero[na..2 * na];
-    let g_mom = &aero[3 * na..4 * na];
-    let g_drag = &aero[5 * na..6 * na];
-    let gust_w = &c.gust_w[..na];
+    // Rows to load from run on into what follows them (the next row, the stall states, the
+    // zeros after the mode values), so that a lane value past the last strip loads whole;
+    // the lanes past it compute what is never stored.
+    let g_circ = &aero[..];
+    let g_lift = &aero[na..];
+    let g_mom = &aero[3 * na..];
+    let g_drag = &aero[5 * na..];
+    let gust_w = &c.gust_w[..na + STRIP_PAD];
     let dcirc = &mut dcirc[..na];
-    let cols = &c.strip_cols[..n * na];
+    let cols = &c.strip_cols[..n * na + STRIP_PAD];
     let stall_angle = p.aero.polar.stall_angle_rad;
     let lift_tilt = p.aero.lift_tilt;
     let v = Lanes::<L>::splat;
@@ -436,19 +448,19 @@ fn strip_loads<const N: usize, const NA: usize, const L: usize, const B: usize>(
         let zero = [v(0.0); B];
         let (mut wdot, mut vdot, mut phi, mut phidot) = (zero, zero, zero, zero);
         for j in 0..nv {
-            let (g, col) = (v(span * qd[j]), &cols[j * na..(j + 1) * na]);
+            let (g, col) = (v(span * qd[j]), &cols[j * na..]);
             for c in 0..B {
                 vdot[c] = vdot[c] + g * load!(col, c);
             }
         }
         for j in nv..nv + nw {
-            let (g, col) = (v(span * qd[j]), &cols[j * na..(j + 1) * na]);
+            let (g, col) = (v(span * qd[j]), &cols[j * na..]);
             for c in 0..B {
                 wdot[c] = wdot[c] + g * load!(col, c);
             }
         }
         for j in nv + nw..n {
-            let (gq, gqd, col) = (v(q[j]), v(qd[j]), &cols[j * na..(j + 1) * na]);
+            let (gq, gqd, col) = (v(q[j]), v(qd[j]), &cols[j * na..]);
             for c in 0..B {
                 let cj = load!(col, c);
                 phi[c] = phi[c] + gq * cj;
@@ -484,12 +496,13 @@ fn strip_loads<const N: usize, const NA: usize, const L: usize, const B: usize>(
         });
         for c in 0..B {
             let (lift, drag) = (lift[c], drag[c]);
+            let i = i0 + c * L;
             let (fw, fv) = if !lift_tilt {
                 (lift, -drag)
             } else {
                 let phi_in = v(theta0) + ag[c] - wdot[c] * v(inv_u);
                 // Per lane the series or libm exactly as `small_sin_cos` chooses.
-                let (sn, cs) = if phi_in.all_abs_below(SERIES_LIMIT_RAD) {
+                let (sn, cs) = if phi_in.all_abs_below(SERIES_LIMIT_RAD, na - i.min(na)) {
                     series_sin_cos(phi_in)
                 } else {
                     let (mut sn, mut cs) = (v(0.0), v(0.0));
@@ -500,7 +513,6 @@ fn strip_loads<const N: usize, const NA: usize, const L: usize, const B: usize>(
                 };
                 (lift * cs + drag * sn, lift * sn - drag * cs)
             };
-            let i = i0 + c * L;
             ur[c].store(s.ur, i);
             alpha[c].store(s.alpha, i);
             w0dot_na[c].store(s.w0dot_na, i);
@@ -508,7 +520,7 @@ fn strip_loads<const N: usize, const NA: usize, const L: usize, const B: usize>(
             fv.store(s.fv, i);
             mea[c].store(s.mea, i);
             dc[c].store(dcirc, i);
-            any_stall |= alpha[c].any_abs_above(stall_angle);
+            any_stall |= alpha[c].any_abs_above(stall_angle, na - i.min(na));
         }
     }
 
