@@ -414,7 +414,7 @@ fn strip_loads<const N: usize, const NA: usize, const L: usize, const B: usize>(
     // Rows to load from run on into what follows them (the next row, the stall states, the
     // zeros after the mode values), so that a lane value past the last strip loads whole;
     // the lanes past it compute what is never stored.
-    let g_circ = &aero[..];
+    let g_circ = aero;
     let g_lift = &aero[na..];
     let g_mom = &aero[3 * na..];
     let g_drag = &aero[5 * na..];
