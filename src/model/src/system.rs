@@ -368,21 +368,19 @@ impl Model {
         let w = h / 6.0;
         let (a, b, c, d) = (&k0[..nx], &k1[..nx], &k2[..nx], &k3[..nx]);
         let xs = &mut x[..nx];
+        // The new state and the bounds check's fast path in one pass: AND-reductions of
+        // comparisons (false for NaN) vectorise, where a float sum or max is one chain of
+        // dependent operations in the order written.
+        let mut sound = true;
         for i in 0..nx {
             xs[i] += w * (a[i] + 2.0 * (b[i] + c[i]) + d[i]);
+            sound &= xs[i].abs() <= f64::MAX;
+        }
+        for v in &xs[..core.n] {
+            sound &= v.abs() <= AMPLITUDE_BOUND;
         }
         scratch.k = k;
         scratch.xt = xt;
-        // AND-reductions of comparisons (false for NaN) vectorise, where a float sum or max
-        // is one chain of dependent operations in the order written.
-        let n = core.n;
-        let mut sound = true;
-        for v in xs.iter() {
-            sound &= v.abs() <= f64::MAX;
-        }
-        for v in &xs[..n] {
-            sound &= v.abs() <= AMPLITUDE_BOUND;
-        }
         sound
     }
 
