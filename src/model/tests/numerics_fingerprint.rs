@@ -5,8 +5,9 @@
 //! reason in EXPERIMENTS.md. The hashes hold for this architecture and libm (the numerics
 //! identity names both); elsewhere the test only checks that two runs agree.
 
+use gustrig_model::params::BibeamSecondMode;
 use gustrig_model::{
-    Flow, GustInput, GustSignal, Model, ModelParams, NUMERICS_REVISION, SampledGust,
+    Bibeam, Flow, GustInput, GustSignal, Model, ModelParams, NUMERICS_REVISION, SampledGust,
 };
 
 fn fnv1a(values: &[f64]) -> u64 {
@@ -30,8 +31,26 @@ fn sampled() -> GustSignal {
     GustSignal::Sampled(g)
 }
 
+/// The virtual rig's truth: the paper configuration with the bi-beam's second mode (7 modes,
+/// its own sized instance).
+fn with_second_mode(p: &mut ModelParams) {
+    let m = Bibeam {
+        ei_n_m2: 0.0544,
+        mass_per_length_kg_per_m: 0.120,
+        length_m: 0.297,
+        socket_mass_kg: 0.2027,
+    }
+    .modes(2)
+    .expect("bi-beam modes");
+    p.root.second_mode = Some(BibeamSecondMode {
+        frequency_hz: m[1].frequency_hz,
+        modal_mass_kg: m[1].modal_mass_kg,
+        damping_ratio: 0.02,
+    });
+}
+
 /// (case, strips, root pitch deg, airspeed m/s): 10 strips take the sized instance, 7 the
-/// general one with a padded last lane.
+/// general one with a padded last lane; strips + 100 adds the bi-beam's second mode.
 fn cases() -> Vec<(&'static str, GustSignal, usize, f64, f64)> {
     let harmonic = GustSignal::Harmonic {
         frequency_hz: 12.5,
@@ -52,6 +71,8 @@ fn cases() -> Vec<(&'static str, GustSignal, usize, f64, f64)> {
         out.push(("sweep", sweep.clone(), strips, 2.0, 25.0));
         out.push(("sampled", sampled(), strips, 4.0, 18.5));
     }
+    out.push(("bi-beam, attached", harmonic.clone(), 110, 0.0, 18.5));
+    out.push(("bi-beam, stalled", harmonic, 110, 10.0, 18.5));
     out
 }
 
@@ -59,7 +80,10 @@ fn cases() -> Vec<(&'static str, GustSignal, usize, f64, f64)> {
 /// the end state.
 fn trajectory_hash(signal: &GustSignal, strips: usize, theta0_deg: f64, u: f64) -> u64 {
     let mut p = ModelParams::duke_hale();
-    p.aero.strips = strips;
+    p.aero.strips = strips % 100;
+    if strips > 100 {
+        with_second_mode(&mut p);
+    }
     let flow = Flow {
         airspeed_mps: u,
         theta0_rad: theta0_deg.to_radians(),
@@ -82,7 +106,7 @@ fn revision_3_bits_are_unchanged() {
         NUMERICS_REVISION, 3,
         "re-pin the hashes for the new revision"
     );
-    let pinned: [u64; 8] = [
+    let pinned: [u64; 10] = [
         0xa319_37ab_f43e_11cb,
         0xa21f_1578_73d8_c3a9,
         0x8b3f_9a4b_2146_cd3b,
@@ -91,6 +115,8 @@ fn revision_3_bits_are_unchanged() {
         0x62c9_f9dc_5e6d_2e5b,
         0xde3f_c3c0_daef_e86c,
         0x2a0d_9877_046c_c600,
+        0xbb7e_aabd_7a27_3693,
+        0xb532_b591_65cb_4442,
     ];
     let pinned_here = cfg!(all(target_arch = "x86_64", target_os = "linux"));
     for ((name, signal, strips, theta0, u), want) in cases().into_iter().zip(pinned) {

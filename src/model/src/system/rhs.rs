@@ -182,7 +182,8 @@ fn small_sin_cos(x: f64) -> (f64, f64) {
 }
 
 /// A size known at compile time when `K` is non-zero, else the runtime one. The paper
-/// configuration (6 modes, 10 strips; 7 with the bi-beam's second mode) gets its own instance of the right-hand side, in
+/// configuration (6 modes: 1 lag, 4 flap, 1 torsion; 10 strips; a fifth flap mode with the
+/// bi-beam's second) gets its own instance of the right-hand side, in
 /// which every loop has a constant trip count: the compiler then unrolls the short loops and
 /// drops their bounds checks, which otherwise cost more than the arithmetic. Floating-point
 /// results are the same bits in both instances (no reassociation either way).
@@ -249,16 +250,25 @@ pub(super) fn rhs_avx2_body(args: RhsArgs<'_>) {
 /// L strips per value, B values per block.
 #[inline(always)]
 fn rhs_width<const L: usize, const B: usize>(args: RhsArgs<'_>) {
-    match (args.c.n, args.c.na) {
-        (6, 10) => rhs_sized::<6, 10, L, B>(args),
+    match (args.c.n, args.c.na, args.c.nv, args.c.nw) {
+        (6, 10, 1, 4) => rhs_sized::<6, 10, 1, 4, L, B>(args),
         // The paper configuration with the bi-beam's second mode (the virtual rig's truth).
-        (7, 10) => rhs_sized::<7, 10, L, B>(args),
-        _ => rhs_sized::<0, 0, L, B>(args),
+        (7, 10, 1, 5) => rhs_sized::<7, 10, 1, 5, L, B>(args),
+        _ => rhs_sized::<0, 0, 0, 0, L, B>(args),
     }
 }
 
 #[inline(always)]
-fn rhs_sized<const N: usize, const NA: usize, const L: usize, const B: usize>(args: RhsArgs<'_>) {
+fn rhs_sized<
+    const N: usize,
+    const NA: usize,
+    const NV: usize,
+    const NW: usize,
+    const L: usize,
+    const B: usize,
+>(
+    args: RhsArgs<'_>,
+) {
     let RhsArgs {
         c,
         p,
@@ -270,7 +280,7 @@ fn rhs_sized<const N: usize, const NA: usize, const L: usize, const B: usize>(ar
         scratch,
     } = args;
     let n = dim::<N>(c.n);
-    let (nv, nw) = (c.nv, c.nw);
+    let (nv, nw) = (dim::<NV>(c.nv), dim::<NW>(c.nw));
     let na = dim::<NA>(c.na);
     let x = &x[..2 * n + AERO_STATES * na];
     let dx = &mut dx[..2 * n + AERO_STATES * na];
@@ -313,8 +323,8 @@ fn rhs_sized<const N: usize, const NA: usize, const L: usize, const B: usize>(ar
             scratch.gust_cache = (t, side, a, r);
             (a, r)
         };
-        let munk = (c.munk_volume_m3 > 0.0).then(|| munk_moment::<N>(c, flow, ag0, q, qd));
-        any_stall = strip_loads::<N, NA, L, B>(
+        let munk = (c.munk_volume_m3 > 0.0).then(|| munk_moment::<N, NV, NW>(c, flow, ag0, q, qd));
+        any_stall = strip_loads::<N, NA, NV, NW, L, B>(
             c,
             p,
             flow,
@@ -371,7 +381,7 @@ fn rhs_sized<const N: usize, const NA: usize, const L: usize, const B: usize>(ar
         stall_dx.iter_mut().for_each(|d| *d = 0.0);
         return;
     }
-    stall_states::<N, NA>(c, p, &scratch.qddot, aero, stall_dx, &mut scratch.strips);
+    stall_states::<N, NA, NV, NW>(c, p, &scratch.qddot, aero, stall_dx, &mut scratch.strips);
 }
 
 /// Strip kinematics, ONERA attached-flow loads and the circulation derivative (row 0 of the
@@ -383,7 +393,14 @@ fn rhs_sized<const N: usize, const NA: usize, const L: usize, const B: usize>(ar
 /// the lanes change no bit.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn strip_loads<const N: usize, const NA: usize, const L: usize, const B: usize>(
+fn strip_loads<
+    const N: usize,
+    const NA: usize,
+    const NV: usize,
+    const NW: usize,
+    const L: usize,
+    const B: usize,
+>(
     c: &Core,
     p: &ModelParams,
     flow: &Flow,
@@ -394,7 +411,8 @@ fn strip_loads<const N: usize, const NA: usize, const L: usize, const B: usize>(
     dcirc: &mut [f64],
     work: &mut StripWork,
 ) -> bool {
-    let (n, nv, nw, na) = (dim::<N>(c.n), c.nv, c.nw, dim::<NA>(c.na));
+    let (n, na) = (dim::<N>(c.n), dim::<NA>(c.na));
+    let (nv, nw) = (dim::<NV>(c.nv), dim::<NW>(c.nw));
     let s = work.rows(na);
     let o = &p.aero.onera;
     let (b, chord, span) = (c.semichord, c.chord, c.span);
@@ -545,8 +563,14 @@ fn strip_loads<const N: usize, const NA: usize, const L: usize, const B: usize>(
 
 /// Munk moment of the tip slender body (N m), which acts on the torsion modes.
 #[inline(always)]
-fn munk_moment<const N: usize>(c: &Core, flow: &Flow, ag0: f64, q: &[f64], qd: &[f64]) -> f64 {
-    let (nv, nw, n) = (c.nv, c.nw, dim::<N>(c.n));
+fn munk_moment<const N: usize, const NV: usize, const NW: usize>(
+    c: &Core,
+    flow: &Flow,
+    ag0: f64,
+    q: &[f64],
+    qd: &[f64],
+) -> f64 {
+    let (nv, nw, n) = (dim::<NV>(c.nv), dim::<NW>(c.nw), dim::<N>(c.n));
     let (q, qd, tip_f) = (&q[..n], &qd[..n], &c.tip_f[..n]);
     let u = flow.airspeed_mps;
     let (mut phi_t, mut wdot_t) = (0.0, 0.0);
@@ -562,7 +586,7 @@ fn munk_moment<const N: usize>(c: &Core, flow: &Flow, ag0: f64, q: &[f64], qd: &
 
 /// Stall states (rows 1..7), forced by W0' that now includes the accelerations just solved
 /// for.
-fn stall_states<const N: usize, const NA: usize>(
+fn stall_states<const N: usize, const NA: usize, const NV: usize, const NW: usize>(
     c: &Core,
     p: &ModelParams,
     qdd: &[f64],
@@ -570,7 +594,8 @@ fn stall_states<const N: usize, const NA: usize>(
     stall_dx: &mut [f64],
     work: &mut StripWork,
 ) {
-    let (n, nv, nw, na) = (dim::<N>(c.n), c.nv, c.nw, dim::<NA>(c.na));
+    let (n, na) = (dim::<N>(c.n), dim::<NA>(c.na));
+    let (nv, nw) = (dim::<NV>(c.nv), dim::<NW>(c.nw));
     let s = work.rows(na);
     let (b, span) = (c.semichord, c.span);
     let o = &p.aero.onera;
@@ -668,15 +693,15 @@ mod tests {
                     })
                 };
             }
-            eval!(rhs_sized::<6, 10, 2, 5>, &mut a);
-            eval!(rhs_sized::<0, 0, 2, 5>, &mut b);
+            eval!(rhs_sized::<6, 10, 1, 4, 2, 5>, &mut a);
+            eval!(rhs_sized::<0, 0, 0, 0, 2, 5>, &mut b);
             let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&a), bits(&b), "theta0 = {theta0_rad}");
             assert!(a.iter().all(|v| v.is_finite()));
             // Other widths and blocks, and the AVX2 code where the CPU has it: same bits.
-            eval!(rhs_sized::<6, 10, 4, 3>, &mut b);
+            eval!(rhs_sized::<6, 10, 1, 4, 4, 3>, &mut b);
             assert_eq!(bits(&a), bits(&b), "4 lanes, theta0 = {theta0_rad}");
-            eval!(rhs_sized::<0, 0, 2, 1>, &mut b);
+            eval!(rhs_sized::<0, 0, 0, 0, 2, 1>, &mut b);
             assert_eq!(bits(&a), bits(&b), "1-value blocks, theta0 = {theta0_rad}");
             #[cfg(target_arch = "x86_64")]
             if let Simd::Avx2(cpu) = Simd::detect() {
