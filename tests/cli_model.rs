@@ -222,7 +222,12 @@ fn bench_writes_the_numpy_references_data_and_never_over_a_file() {
     assert_ne!(rhs["x"], doc["x_end"], "the state moved");
     assert_eq!(rhs["strip_cols"].as_array().map(Vec::len), Some(60));
     assert_eq!(rhs["gust"]["frequency_hz"], 12.5);
+    // The exported rows are the strips' only: the lanes' padding stays inside the model.
+    assert_eq!(rhs["gust_w"].as_array().map(Vec::len), Some(10));
     assert_eq!(doc["rust_ns_per_step"], bench["ns_per_step"]);
+    let set = bench["instruction_set"].as_str();
+    assert!(matches!(set, Some("avx2" | "baseline")), "{set:?}");
+    assert_eq!(doc["rust_instruction_set"], bench["instruction_set"]);
     let before = std::fs::read(&file).expect("read");
     let again = gustrig(&args);
     assert_eq!(again.status.code(), Some(2));

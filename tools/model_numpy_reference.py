@@ -198,6 +198,7 @@ def main():
         "states": len(x0),
         "numpy_ns_per_step": numpy_ns,
         "rust_ns_per_step": rust_ns,
+        "rust_instruction_set": doc.get("rust_instruction_set", "unknown"),
         "numpy_over_rust": numpy_ns / rust_ns,
         "max_relative_difference": diff,
     }
@@ -206,7 +207,8 @@ def main():
     else:
         worst = max(diff.values())
         print(
-            f"numpy reference: {numpy_ns:.0f} ns/step, rust {rust_ns:.0f} ns/step: rust is "
+            f"numpy reference: {numpy_ns:.0f} ns/step, rust {rust_ns:.0f} ns/step "
+            f"({out['rust_instruction_set']}): rust is "
             f"{numpy_ns / rust_ns:.0f}x faster; end states after {steps} steps agree to {worst:.1e} "
             f"(q {diff['q']:.1e}, q_dot {diff['q_dot']:.1e}, aero {diff['aero']:.1e})"
         )

@@ -278,6 +278,7 @@ fn model(
             "steps": REFERENCE_STEPS,
             "x_end": x_end,
             "rust_ns_per_step": 1e9 / sps,
+            "rust_instruction_set": m.instruction_set(),
         });
         use std::io::Write as _;
         std::fs::File::create_new(path)
@@ -293,15 +294,17 @@ fn model(
                 "ns_per_step": 1e9 / sps,
                 "steps": steps,
                 "state_len": m.state_len(),
+                "instruction_set": m.instruction_set(),
             })
         );
     } else {
         println!(
-            "model: {:.0} steps/s, {:.0} ns/step, {:.0}x real time ({} states, outputs every 8th step)",
+            "model: {:.0} steps/s, {:.0} ns/step, {:.0}x real time ({} states, outputs every 8th step, {} instructions)",
             sps,
             1e9 / sps,
             rtf,
-            m.state_len()
+            m.state_len(),
+            m.instruction_set()
         );
     }
     Ok(())
