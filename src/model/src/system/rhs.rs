@@ -485,42 +485,53 @@ fn strip_loads<
                 phidot[c] = phidot[c] + gqd * cj;
             }
         }
+        // Each result is stored as soon as it is made, and what the tilt needs is formed
+        // early, so that few values live across the passes (the AVX2 registers hold sixteen).
+        let at = |c: usize| i0 + c * L;
+        let lanes = |c: usize| na - at(c).min(na);
         let gw = blk!(|c| load!(gust_w, c));
-        let gc = blk!(|c| load!(g_circ, c));
         let ur = blk!(|c| (v(u) + v(lag_gain) * vdot[c]).max(v(0.1 * u)));
         let ag = blk!(|c| gw[c] * v(ag0));
-        let agr = blk!(|c| gw[c] * v(ag0_rate));
         let w0 = blk!(|c| ur[c] * (v(theta0) + phi[c] + ag[c]) - wdot[c] - v(0.5 * b) * phidot[c]);
+        let phi_in = blk!(|c| v(theta0) + ag[c] - wdot[c] * v(inv_u));
+        let w0dot_na = blk!(|c| ur[c] * (phidot[c] + gw[c] * v(ag0_rate)));
+        for c in 0..B {
+            let alpha = w0[c] * (v(1.0) / ur[c]);
+            alpha.store(s.alpha, at(c));
+            any_stall |= alpha.any_abs_above(stall_angle, lanes(c));
+            w0dot_na[c].store(s.w0dot_na, at(c));
+        }
         let w1 = blk!(|c| v(b) * phidot[c]);
-        let alpha = blk!(|c| w0[c] * (v(1.0) / ur[c]));
         let circ_drive = blk!(|c| v(o.lift_slope_per_rad) * w0[c] + v(o.sigma_l) * w1[c]);
-        let w0dot_na = blk!(|c| ur[c] * (phidot[c] + agr[c]));
+        let gc = blk!(|c| load!(g_circ, c));
+        for c in 0..B {
+            let dc =
+                v(o.lambda_l) * ur[c] * v(inv_b) * (v(1.0 - o.alpha_l) * circ_drive[c] - gc[c]);
+            dc.store(dcirc, at(c));
+        }
         let lift = blk!(|c| {
             let gl1 = gc[c] + v(o.alpha_l) * circ_drive[c];
             v(half_rho_c) * (ur[c] * (gl1 + load!(g_lift, c)) + v(o.s_l * b) * w0dot_na[c])
         });
-        let mea = blk!(|c| {
+        for c in 0..B {
             let (ur, w1) = (ur[c], w1[c]);
             let mc4 = v(half_rho_c * chord)
                 * (ur * ur * v(cm0)
                     + ur * load!(g_mom, c)
                     + v(o.sigma_m_prime * b) * w0dot_na[c]
                     + v(o.sigma_m) * ur * w1);
-            mc4 + v(0.25 * chord) * lift[c]
-        });
+            (mc4 + v(0.25 * chord) * lift[c]).store(s.mea, at(c));
+        }
         let drag = blk!(|c| v(half_rho_c) * (ur[c] * ur[c] * v(cd0) + ur[c] * load!(g_drag, c)));
-        let dc = blk!(|c| {
-            v(o.lambda_l) * ur[c] * v(inv_b) * (v(1.0 - o.alpha_l) * circ_drive[c] - gc[c])
-        });
         for c in 0..B {
+            ur[c].store(s.ur, at(c));
             let (lift, drag) = (lift[c], drag[c]);
-            let i = i0 + c * L;
             let (fw, fv) = if !lift_tilt {
                 (lift, -drag)
             } else {
-                let phi_in = v(theta0) + ag[c] - wdot[c] * v(inv_u);
+                let phi_in = phi_in[c];
                 // Per lane the series or libm exactly as `small_sin_cos` chooses.
-                let (sn, cs) = if phi_in.all_abs_below(SERIES_LIMIT_RAD, na - i.min(na)) {
+                let (sn, cs) = if phi_in.all_abs_below(SERIES_LIMIT_RAD, lanes(c)) {
                     series_sin_cos(phi_in)
                 } else {
                     let (mut sn, mut cs) = (v(0.0), v(0.0));
@@ -531,14 +542,8 @@ fn strip_loads<
                 };
                 (lift * cs + drag * sn, lift * sn - drag * cs)
             };
-            ur[c].store(s.ur, i);
-            alpha[c].store(s.alpha, i);
-            w0dot_na[c].store(s.w0dot_na, i);
-            fw.store(s.fw, i);
-            fv.store(s.fv, i);
-            mea[c].store(s.mea, i);
-            dc[c].store(dcirc, i);
-            any_stall |= alpha[c].any_abs_above(stall_angle, na - i.min(na));
+            fw.store(s.fw, at(c));
+            fv.store(s.fv, at(c));
         }
     }
 
