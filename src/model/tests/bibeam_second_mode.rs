@@ -1,34 +1,12 @@
 //! The bi-beam's second mode as an extra coordinate (spec §3.6 optional extension).
 
-use gustrig_model::params::BibeamSecondMode;
 use gustrig_model::signal::rms;
 use gustrig_model::{
-    Bibeam, Flow, GustInput, GustSignal, ModeKind, Model, ModelParams, natural_modes,
-    static_equilibrium,
+    Flow, GustInput, GustSignal, ModeKind, Model, ModelParams, natural_modes, static_equilibrium,
 };
 
-/// The second mode at the softest support, from the bi-beam model with the spec's EI.
-fn second_mode() -> BibeamSecondMode {
-    let m = Bibeam {
-        ei_n_m2: 0.0544,
-        mass_per_length_kg_per_m: 0.120,
-        length_m: 0.297,
-        socket_mass_kg: 0.2027,
-    }
-    .modes(2)
-    .expect("bi-beam modes");
-    BibeamSecondMode {
-        frequency_hz: m[1].frequency_hz,
-        modal_mass_kg: m[1].modal_mass_kg,
-        damping_ratio: 0.02,
-    }
-}
-
-fn with_second_mode() -> ModelParams {
-    let mut p = ModelParams::duke_hale();
-    p.root.second_mode = Some(second_mode());
-    p
-}
+mod common;
+use common::with_second_mode;
 
 /// One more mode; the modes away from 20–40 Hz move by under 1 %; the new one lands between
 /// the wing's 25 Hz flap mode and the bi-beam's own 27.6 Hz, and is flap-like.

@@ -5,10 +5,11 @@
 //! reason in EXPERIMENTS.md. The hashes hold for this architecture and libm (the numerics
 //! identity names both); elsewhere the test only checks that two runs agree.
 
-use gustrig_model::params::BibeamSecondMode;
 use gustrig_model::{
-    Bibeam, Flow, GustInput, GustSignal, Model, ModelParams, NUMERICS_REVISION, SampledGust,
+    Flow, GustInput, GustSignal, Model, ModelParams, NUMERICS_REVISION, SampledGust,
 };
+
+mod common;
 
 fn fnv1a(values: &[f64]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -29,24 +30,6 @@ fn sampled() -> GustSignal {
             .expect("increasing samples");
     }
     GustSignal::Sampled(g)
-}
-
-/// The virtual rig's truth: the paper configuration with the bi-beam's second mode (7 modes,
-/// its own sized instance).
-fn with_second_mode(p: &mut ModelParams) {
-    let m = Bibeam {
-        ei_n_m2: 0.0544,
-        mass_per_length_kg_per_m: 0.120,
-        length_m: 0.297,
-        socket_mass_kg: 0.2027,
-    }
-    .modes(2)
-    .expect("bi-beam modes");
-    p.root.second_mode = Some(BibeamSecondMode {
-        frequency_hz: m[1].frequency_hz,
-        modal_mass_kg: m[1].modal_mass_kg,
-        damping_ratio: 0.02,
-    });
 }
 
 /// (case, strips, root pitch deg, airspeed m/s): 10 strips take the sized instance, 7 the
@@ -79,11 +62,13 @@ fn cases() -> Vec<(&'static str, GustSignal, usize, f64, f64)> {
 /// Hash of 8192 steps' tip accelerations (every 8th step, as the predictor reads them) and
 /// the end state.
 fn trajectory_hash(signal: &GustSignal, strips: usize, theta0_deg: f64, u: f64) -> u64 {
-    let mut p = ModelParams::duke_hale();
+    // The bi-beam's second mode: the virtual rig's truth, its own seven-mode sized instance.
+    let mut p = if strips > 100 {
+        common::with_second_mode()
+    } else {
+        ModelParams::duke_hale()
+    };
     p.aero.strips = strips % 100;
-    if strips > 100 {
-        with_second_mode(&mut p);
-    }
     let flow = Flow {
         airspeed_mps: u,
         theta0_rad: theta0_deg.to_radians(),

@@ -87,26 +87,30 @@ impl LaneMatrix {
     }
 }
 
+/// Dot product with four independent partial sums: a single running sum is one long chain
+/// of dependent additions that neither pipelines nor vectorises. The order every row of
+/// `LaneMatrix::dot_rows` reproduces.
+#[inline(always)]
+pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let len = a.len().min(b.len());
+    let (a, b) = (&a[..len], &b[..len]);
+    let mut acc = [0.0f64; 4];
+    let body = len - len % 4;
+    for i in (0..body).step_by(4) {
+        for k in 0..4 {
+            acc[k] += a[i + k] * b[i + k];
+        }
+    }
+    let mut tail = 0.0;
+    for i in body..len {
+        tail += a[i] * b[i];
+    }
+    (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The scalar `dot` of the right-hand side, as it was written before rows became lanes.
-    fn dot(a: &[f64], b: &[f64]) -> f64 {
-        let len = a.len().min(b.len());
-        let mut acc = [0.0f64; 4];
-        let body = len - len % 4;
-        for i in (0..body).step_by(4) {
-            for k in 0..4 {
-                acc[k] += a[i + k] * b[i + k];
-            }
-        }
-        let mut tail = 0.0;
-        for i in body..len {
-            tail += a[i] * b[i];
-        }
-        (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
-    }
 
     fn rows_as_lanes_match_dot<const L: usize>(rows: usize, cols: usize) {
         let entry = |r: usize, c: usize| ((r * 31 + c * 17) as f64 * 0.37).sin() * 1e3;

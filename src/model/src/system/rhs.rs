@@ -8,6 +8,7 @@
 
 use std::ops::{Mul, Sub};
 
+use super::lane_matrix::dot;
 use super::lanes::Lanes;
 use super::simd::Simd;
 use super::{AERO_STATES, Core, Flow, MIN_AIRSPEED_MPS, STRIP_PAD};
@@ -119,27 +120,6 @@ impl Scratch {
             k0_current: false,
         }
     }
-}
-
-/// Dot product with four independent partial sums: a single running sum is one long chain
-/// of dependent additions that neither pipelines nor vectorises. `LaneMatrix::dot_rows`
-/// computes the same sums with rows as lanes.
-#[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let len = a.len().min(b.len());
-    let (a, b) = (&a[..len], &b[..len]);
-    let mut acc = [0.0f64; 4];
-    let body = len - len % 4;
-    for i in (0..body).step_by(4) {
-        for k in 0..4 {
-            acc[k] += a[i + k] * b[i + k];
-        }
-    }
-    let mut tail = 0.0;
-    for i in body..len {
-        tail += a[i] * b[i];
-    }
-    (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
 }
 
 #[inline]
