@@ -88,6 +88,9 @@ struct Core {
     /// Followed by `STRIP_PAD` zeros, as `strip_cols`.
     gust_w: Vec<f64>,
     gust_tip: f64,
+    /// The flap modes at the strip centres (nw x Na): their generalized forces with the
+    /// flap modes as lanes.
+    flap_at_strips: LaneMatrix,
     /// Inverse of structural + apparent mass.
     minv: LaneMatrix,
     /// [K C] (n x 2n), so the restoring force is one product with [q; q_dot]. The damping
@@ -674,6 +677,7 @@ fn build_core(p: &ModelParams, s: &Structure, gust: &GustInput) -> Result<Core, 
         tipacc_f: at(p.sensors.tip_accel_station),
         gust_w: gust_w.into_iter().chain([0.0; STRIP_PAD]).collect(),
         gust_tip,
+        flap_at_strips: LaneMatrix::new(s.n_flap, na, |j, l| strip_modes[l * n + s.n_lag + j]),
         minv: LaneMatrix::new(n, n, |r, c| minv[(r, c)]),
         kc: LaneMatrix::new(n, 2 * n, |r, c| {
             if c < n {

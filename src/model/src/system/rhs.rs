@@ -323,8 +323,9 @@ fn rhs_sized<
         for j in 0..nv {
             force[j] = gw * dot(col(j), fv);
         }
-        for j in nv..nv + nw {
-            force[j] = gw * dot(col(j), fw);
+        for r0 in (0..nw).step_by(L) {
+            let f = Lanes::<L>::splat(gw) * c.flap_at_strips.dot_rows::<L>(nw, r0, na, fw);
+            f.store(&mut force[nv..nv + nw], r0);
         }
         for j in nv + nw..n {
             force[j] = gm * dot(col(j), mea);
