@@ -61,6 +61,25 @@ impl<const L: usize> Lanes<L> {
         self
     }
 
+    /// |lane| in the first `lanes` lanes, 0 in the rest.
+    #[inline(always)]
+    pub(super) fn abs_first(mut self, lanes: usize) -> Self {
+        for k in 0..L {
+            self.0[k] = if k < lanes { self.0[k].abs() } else { 0.0 };
+        }
+        self
+    }
+
+    /// The largest lane by `f64::max` (a NaN lane counts only if all are NaN).
+    #[inline(always)]
+    pub(super) fn max_lane(self) -> f64 {
+        let mut m = self.0[0];
+        for k in 1..L {
+            m = m.max(self.0[k]);
+        }
+        m
+    }
+
     /// Whether |lane| > limit in any of the first `lanes` lanes (the strips; lanes past the
     /// last strip compute from whatever follows the rows and must not count).
     #[inline(always)]
@@ -151,6 +170,9 @@ mod tests {
         assert!(b.all_abs_below(2.0 + L as f64, L) && !b.all_abs_below(0.5, L));
         // Only the first lanes count.
         assert!(!a.any_abs_above(1.0, 1) && a.all_abs_below(1.0, 1));
+        assert_eq!(b.abs_first(1).0[0], 1.1);
+        assert!(b.abs_first(1).0[1..].iter().all(|&v| v == 0.0));
+        assert_eq!(a.max_lane(), a.0[L - 1]);
     }
 
     #[test]

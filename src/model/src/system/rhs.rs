@@ -476,12 +476,21 @@ fn strip_loads<
         let w0 = blk!(|c| ur[c] * (v(theta0) + phi[c] + ag[c]) - wdot[c] - v(0.5 * b) * phidot[c]);
         let phi_in = blk!(|c| v(theta0) + ag[c] - wdot[c] * v(inv_u));
         let w0dot_na = blk!(|c| ur[c] * (phidot[c] + gw[c] * v(ag0_rate)));
+        // Whether a strip is past the stall angle (a NaN strip is not). With four lanes, by
+        // the largest |alpha| of the block, one horizontal step per block; with two (SSE2,
+        // without a blend for `f64::max`) a test per value measured faster.
+        let mut alpha_max = v(0.0);
         for c in 0..B {
             let alpha = w0[c] * (v(1.0) / ur[c]);
             alpha.store(s.alpha, at(c));
-            any_stall |= alpha.any_abs_above(stall_angle, lanes(c));
+            if L >= 4 {
+                alpha_max = alpha_max.max(alpha.abs_first(lanes(c)));
+            } else {
+                any_stall |= alpha.any_abs_above(stall_angle, lanes(c));
+            }
             w0dot_na[c].store(s.w0dot_na, at(c));
         }
+        any_stall |= alpha_max.max_lane() > stall_angle;
         let w1 = blk!(|c| v(b) * phidot[c]);
         let circ_drive = blk!(|c| v(o.lift_slope_per_rad) * w0[c] + v(o.sigma_l) * w1[c]);
         let gc = blk!(|c| load!(g_circ, c));
