@@ -76,10 +76,10 @@ struct Core {
     semichord: f64,
     rho: f64,
     strip_weight: f64,
-    /// Mode values at strip centres, row-major [l * n + mode].
-    /// The same values column-major [mode * na + l]: strip kinematics and generalized forces
-    /// then become contiguous multiply-adds over the strips.
-    /// Followed by `STRIP_PAD` zeros, so that a lane value loads whole at any strip.
+    /// Mode values at strip centres by mode [mode * na + l], so that a mode's values at a
+    /// run of strips load as one lane value (the kinematics, the lag and torsion forces, the
+    /// stall states' accelerations); followed by `STRIP_PAD` zeros, so that a value loads
+    /// whole at any strip.
     strip_cols: Vec<f64>,
     tip_f: Vec<f64>,
     root_f: Vec<f64>,
