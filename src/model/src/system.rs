@@ -10,12 +10,6 @@ mod lanes;
 mod rhs;
 mod simd;
 
-/// `rk4_stages` compiled for AVX2 (see `simd.rs`).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn rk4_avx2_body(m: &mut Model) -> bool {
-    m.rk4_stages(|args| rhs_avx2_body(args))
-}
 pub use export::{HarmonicGust, RhsData};
 use lane_matrix::LaneMatrix;
 #[cfg(target_arch = "x86_64")]
@@ -574,6 +568,13 @@ impl Model {
         }
         Ok(())
     }
+}
+
+/// `rk4_stages` compiled for AVX2 (see `simd.rs`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn rk4_avx2_body(m: &mut Model) -> bool {
+    m.rk4_stages(|args| rhs_avx2_body(args))
 }
 
 fn check_flow(flow: &Flow) -> Result<(), ModelError> {
