@@ -315,7 +315,7 @@ impl Model {
     /// instance so that these loops, too, are compiled for it). Returns whether the new
     /// state is finite and bounded.
     #[inline(always)]
-    fn rk4_stages(&mut self, eval: impl Fn(rhs::RhsArgs<'_>)) -> bool {
+    fn rk4_stages(&mut self, eval: impl Fn(rhs::RhsArgs<'_>) -> bool) -> bool {
         let h = self.params.dt_s;
         let t = self.time_s;
         let Self {
@@ -342,34 +342,59 @@ impl Model {
                 scratch,
             })
         };
+        // In attached flow the stall states (most of the state) usually sit at exact +0 with
+        // exactly zero derivatives: x + a * 0 is then x again, bit for bit, so a stage whose
+        // derivative says so (`rhs` returns it) carries only the states before them.
+        // Exactly +0 (no bits set), since -0 + 0 would be +0.
+        let nx = x.len();
+        let live = 2 * core.n + core.na;
+        let x_rest = x[live..].iter().fold(0u64, |acc, v| acc | v.to_bits()) == 0;
+        let mut xt_zero = scratch.xt_stall_zero;
         // Index loops over slices cut to one length: the bounds checks go before the loop and
         // it vectorises (zips of zips did not).
-        let nx = x.len();
-        let stage = |xt: &mut [f64], x: &[f64], k: &[f64], a: f64| {
-            let (xt, x, k) = (&mut xt[..nx], &x[..nx], &k[..nx]);
-            for i in 0..nx {
+        let mut stage = |xt: &mut [f64], x: &[f64], k: &[f64], k_rest: bool, a: f64| {
+            let len = if x_rest && k_rest {
+                if !xt_zero {
+                    xt[live..nx].fill(0.0);
+                    xt_zero = true;
+                }
+                live
+            } else {
+                xt_zero = false;
+                nx
+            };
+            let (xt, x, k) = (&mut xt[..len], &x[..len], &k[..len]);
+            for i in 0..len {
                 xt[i] = x[i] + a * k[i];
             }
         };
         let [k0, k1, k2, k3] = &mut k;
-        if !scratch.k0_current {
-            eval((t, Side::Right), x, k0, scratch);
-        }
+        let rest0 = if scratch.k0_current {
+            scratch.k0_stall_rest
+        } else {
+            eval((t, Side::Right), x, k0, scratch)
+        };
         scratch.k0_current = false;
-        stage(&mut xt, x, k0, 0.5 * h);
-        eval((t + 0.5 * h, Side::Right), &xt, k1, scratch);
-        stage(&mut xt, x, k1, 0.5 * h);
-        eval((t + 0.5 * h, Side::Right), &xt, k2, scratch);
-        stage(&mut xt, x, k2, h);
-        eval((t + h, Side::Left), &xt, k3, scratch);
+        stage(&mut xt, x, k0, rest0, 0.5 * h);
+        let rest1 = eval((t + 0.5 * h, Side::Right), &xt, k1, scratch);
+        stage(&mut xt, x, k1, rest1, 0.5 * h);
+        let rest2 = eval((t + 0.5 * h, Side::Right), &xt, k2, scratch);
+        stage(&mut xt, x, k2, rest2, h);
+        let rest3 = eval((t + h, Side::Left), &xt, k3, scratch);
+        scratch.xt_stall_zero = xt_zero;
         let w = h / 6.0;
-        let (a, b, c, d) = (&k0[..nx], &k1[..nx], &k2[..nx], &k3[..nx]);
-        let xs = &mut x[..nx];
+        let len = if x_rest && rest0 && rest1 && rest2 && rest3 {
+            live
+        } else {
+            nx
+        };
+        let (a, b, c, d) = (&k0[..len], &k1[..len], &k2[..len], &k3[..len]);
+        let xs = &mut x[..len];
         // The new state and the bounds check's fast path in one pass: AND-reductions of
         // comparisons (false for NaN) vectorise, where a float sum or max is one chain of
-        // dependent operations in the order written.
+        // dependent operations in the order written. Skipped stall states stay +0 (finite).
         let mut sound = true;
-        for i in 0..nx {
+        for i in 0..len {
             xs[i] += w * (a[i] + 2.0 * (b[i] + c[i]) + d[i]);
             sound &= xs[i].abs() <= f64::MAX;
         }
@@ -439,6 +464,11 @@ impl Model {
 
     /// Evaluates the right-hand side at the current state (fills the accelerations).
     pub fn derivative(&mut self, dx: &mut [f64]) {
+        self.derivative_stall_rest(dx);
+    }
+
+    /// `derivative`, returning whether the stall derivatives are at rest (see `rhs`).
+    fn derivative_stall_rest(&mut self, dx: &mut [f64]) -> bool {
         let Self {
             core,
             gust,
@@ -458,7 +488,7 @@ impl Model {
             x,
             dx,
             scratch,
-        );
+        )
     }
 
     /// Right-hand side at an arbitrary state and time (statics and linearisation).
@@ -478,7 +508,7 @@ impl Model {
     /// evaluation; call it only on output ticks (every 8th step at 256 Hz).
     pub fn outputs(&mut self) -> SensorOutputs {
         let mut k0 = std::mem::take(&mut self.scratch.k[0]);
-        self.derivative(&mut k0);
+        self.scratch.k0_stall_rest = self.derivative_stall_rest(&mut k0);
         self.scratch.k[0] = k0;
         // The next step's first stage is this same evaluation, unless the state's time is a
         // sample of a sampled gust with another segment after it (first stages look right).

@@ -54,14 +54,18 @@ fn cases() -> Vec<(&'static str, GustSignal, usize, f64, f64)> {
         out.push(("sweep", sweep.clone(), strips, 2.0, 25.0));
         out.push(("sampled", sampled(), strips, 4.0, 18.5));
     }
+    // Attached at first, stalled from the gust's first crest on: RK4 stops skipping the
+    // stall states mid-run.
+    out.push(("stall onset", harmonic.clone(), 10, 8.0, 18.5));
     out.push(("bi-beam, attached", harmonic.clone(), 110, 0.0, 18.5));
     out.push(("bi-beam, stalled", harmonic, 110, 10.0, 18.5));
     out
 }
 
 /// Hash of 8192 steps' tip accelerations (every 8th step, as the predictor reads them) and
-/// the end state.
-fn trajectory_hash(signal: &GustSignal, strips: usize, theta0_deg: f64, u: f64) -> u64 {
+/// the end state, and the number of steps after which the stall states were all exactly +0
+/// (the steps that carry only the states before them).
+fn trajectory_hash(signal: &GustSignal, strips: usize, theta0_deg: f64, u: f64) -> (u64, usize) {
     // The bi-beam's second mode: the virtual rig's truth, its own seven-mode sized instance.
     let mut p = if strips > 100 {
         common::with_second_mode()
@@ -75,14 +79,17 @@ fn trajectory_hash(signal: &GustSignal, strips: usize, theta0_deg: f64, u: f64) 
     };
     let mut m = Model::new(p, flow, GustInput::uniform(signal.clone())).expect("model builds");
     let mut values = Vec::new();
+    let stall_from = 2 * m.n_modes() + m.n_strips();
+    let mut rest_steps = 0;
     for i in 0..8192 {
         m.step().expect("bounded");
+        rest_steps += usize::from(m.state()[stall_from..].iter().all(|v| v.to_bits() == 0));
         if i % 8 == 0 {
             values.push(m.outputs().tip_flap_accel_mps2);
         }
     }
     values.extend_from_slice(m.state());
-    fnv1a(&values)
+    (fnv1a(&values), rest_steps)
 }
 
 #[test]
@@ -91,7 +98,7 @@ fn revision_3_bits_are_unchanged() {
         NUMERICS_REVISION, 3,
         "re-pin the hashes for the new revision"
     );
-    let pinned: [u64; 10] = [
+    let pinned: [u64; 11] = [
         0xa319_37ab_f43e_11cb,
         0xa21f_1578_73d8_c3a9,
         0x8b3f_9a4b_2146_cd3b,
@@ -100,14 +107,23 @@ fn revision_3_bits_are_unchanged() {
         0x62c9_f9dc_5e6d_2e5b,
         0xde3f_c3c0_daef_e86c,
         0x2a0d_9877_046c_c600,
+        0xdfc8_3d4b_b68e_4087,
         0xbb7e_aabd_7a27_3693,
         0xb532_b591_65cb_4442,
     ];
+    // Pinned from the build before the stall states were skipped at rest (`stall onset`
+    // was added then, its hash taken from that build).
     let pinned_here = cfg!(all(target_arch = "x86_64", target_os = "linux"));
     for ((name, signal, strips, theta0, u), want) in cases().into_iter().zip(pinned) {
-        let got = trajectory_hash(&signal, strips, theta0, u);
+        let (got, rest_steps) = trajectory_hash(&signal, strips, theta0, u);
+        if name == "stall onset" {
+            assert!(
+                (1..8192).contains(&rest_steps),
+                "{rest_steps} of 8192 steps at rest: the case must cross from one path to the other"
+            );
+        }
         assert_eq!(
-            got,
+            (got, rest_steps),
             trajectory_hash(&signal, strips, theta0, u),
             "{name}, {strips} strips: two runs differ"
         );

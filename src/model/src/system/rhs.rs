@@ -103,6 +103,10 @@ pub(super) struct Scratch {
     pub(super) gust_cache: (f64, Side, f64, f64),
     /// k[0] holds f(t, x) for the current state (set by `outputs`, cleared by any change).
     pub(super) k0_current: bool,
+    /// Whether k[0]'s stall derivatives are the exact zeros of flow at rest (see `rhs`).
+    pub(super) k0_stall_rest: bool,
+    /// Whether `xt`'s stall states are all +0 (a stage that skips them relies on it).
+    pub(super) xt_stall_zero: bool,
 }
 
 impl Scratch {
@@ -118,6 +122,8 @@ impl Scratch {
             strips: StripWork::new(na),
             gust_cache: (f64::NAN, Side::Right, 0.0, 0.0),
             k0_current: false,
+            k0_stall_rest: false,
+            xt_stall_zero: false,
         }
     }
 }
@@ -184,7 +190,9 @@ pub(super) struct RhsArgs<'a> {
     pub(super) scratch: &'a mut Scratch,
 }
 
-/// dx/dt = f(t, x). Fills `scratch.qddot` and `scratch.force` as by-products.
+/// dx/dt = f(t, x). Fills `scratch.qddot` and `scratch.force` as by-products. Returns
+/// whether the stall derivatives were set to exact +0 because the flow is attached with the
+/// stall states at rest (RK4 then need not carry those states through its stages).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn rhs(
     c: &Core,
@@ -195,7 +203,7 @@ pub(super) fn rhs(
     x: &[f64],
     dx: &mut [f64],
     scratch: &mut Scratch,
-) {
+) -> bool {
     let args = RhsArgs {
         c,
         p,
@@ -215,7 +223,7 @@ pub(super) fn rhs(
 
 /// The right-hand side in the target's baseline instruction set: two strips per value, five
 /// values a block (the paper's ten strips).
-pub(super) fn rhs_baseline(args: RhsArgs<'_>) {
+pub(super) fn rhs_baseline(args: RhsArgs<'_>) -> bool {
     rhs_width::<2, 5>(args)
 }
 
@@ -223,13 +231,13 @@ pub(super) fn rhs_baseline(args: RhsArgs<'_>) {
 /// block (the paper's ten strips and two repeated ones).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-pub(super) fn rhs_avx2_body(args: RhsArgs<'_>) {
+pub(super) fn rhs_avx2_body(args: RhsArgs<'_>) -> bool {
     rhs_width::<4, 3>(args)
 }
 
 /// L strips per value, B values per block.
 #[inline(always)]
-fn rhs_width<const L: usize, const B: usize>(args: RhsArgs<'_>) {
+fn rhs_width<const L: usize, const B: usize>(args: RhsArgs<'_>) -> bool {
     match (args.c.n, args.c.na, args.c.nv, args.c.nw) {
         (6, 10, 1, 4) => rhs_sized::<6, 10, 1, 4, L, B>(args),
         // The paper configuration with the bi-beam's second mode (the virtual rig's truth).
@@ -248,7 +256,7 @@ fn rhs_sized<
     const B: usize,
 >(
     args: RhsArgs<'_>,
-) {
+) -> bool {
     let RhsArgs {
         c,
         p,
@@ -360,9 +368,10 @@ fn rhs_sized<
     if !aero_active || (!any_stall && stall_bits == 0) {
         // Attached flow with the stall states at rest: their derivatives are exactly zero.
         stall_dx.iter_mut().for_each(|d| *d = 0.0);
-        return;
+        return true;
     }
     stall_states::<N, NA, NV, NW>(c, p, &scratch.qddot, aero, stall_dx, &mut scratch.strips);
+    false
 }
 
 /// Strip kinematics, ONERA attached-flow loads and the circulation derivative (row 0 of the
@@ -688,19 +697,22 @@ mod tests {
                     })
                 };
             }
-            eval!(rhs_sized::<6, 10, 1, 4, 2, 5>, &mut a);
-            eval!(rhs_sized::<0, 0, 0, 0, 2, 5>, &mut b);
+            let rest = eval!(rhs_sized::<6, 10, 1, 4, 2, 5>, &mut a);
+            // Only the case with the stall states at rest and attached flow skips them.
+            assert_eq!(rest, theta0_rad == 0.0, "theta0 = {theta0_rad}");
+            assert_eq!(eval!(rhs_sized::<0, 0, 0, 0, 2, 5>, &mut b), rest);
             let bits = |v: &[f64]| v.iter().map(|f| f.to_bits()).collect::<Vec<_>>();
             assert_eq!(bits(&a), bits(&b), "theta0 = {theta0_rad}");
             assert!(a.iter().all(|v| v.is_finite()));
             // Other widths and blocks, and the AVX2 code where the CPU has it: same bits.
-            eval!(rhs_sized::<6, 10, 1, 4, 4, 3>, &mut b);
+            assert_eq!(eval!(rhs_sized::<6, 10, 1, 4, 4, 3>, &mut b), rest);
             assert_eq!(bits(&a), bits(&b), "4 lanes, theta0 = {theta0_rad}");
-            eval!(rhs_sized::<0, 0, 0, 0, 2, 1>, &mut b);
+            assert_eq!(eval!(rhs_sized::<0, 0, 0, 0, 2, 1>, &mut b), rest);
             assert_eq!(bits(&a), bits(&b), "1-value blocks, theta0 = {theta0_rad}");
             #[cfg(target_arch = "x86_64")]
             if let Simd::Avx2(cpu) = Simd::detect() {
-                eval!(|args| crate::system::simd::rhs_avx2(cpu, args), &mut b);
+                let avx2 = eval!(|args| crate::system::simd::rhs_avx2(cpu, args), &mut b);
+                assert_eq!(avx2, rest);
                 assert_eq!(bits(&a), bits(&b), "AVX2, theta0 = {theta0_rad}");
             }
         }

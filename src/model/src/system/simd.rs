@@ -47,8 +47,9 @@ mod avx2_calls {
     // SAFETY (both): running code compiled for AVX2 is sound exactly on a CPU with AVX2, and
     // an `Avx2` value exists only after `is_x86_feature_detected!("avx2")` said so.
 
-    /// One right-hand side (outputs, derivatives, linearisation).
-    pub(in crate::system) fn rhs_avx2(_cpu_has_it: Avx2, args: RhsArgs<'_>) {
+    /// One right-hand side (outputs, derivatives, linearisation); whether the stall
+    /// derivatives are at rest.
+    pub(in crate::system) fn rhs_avx2(_cpu_has_it: Avx2, args: RhsArgs<'_>) -> bool {
         unsafe { crate::system::rhs::rhs_avx2_body(args) }
     }
 
