@@ -94,17 +94,17 @@ impl LaneMatrix {
 pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     let len = a.len().min(b.len());
     let (a, b) = (&a[..len], &b[..len]);
-    let mut acc = [0.0f64; 4];
+    // The four partial sums as one packed value: the same operations lane by lane.
+    let mut acc = Lanes::<4>::splat(0.0);
     let body = len - len % 4;
     for i in (0..body).step_by(4) {
-        for k in 0..4 {
-            acc[k] += a[i + k] * b[i + k];
-        }
+        acc = acc + Lanes::load(a, i) * Lanes::load(b, i);
     }
     let mut tail = 0.0;
     for i in body..len {
         tail += a[i] * b[i];
     }
+    let acc = acc.0;
     (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
 }
 
