@@ -330,7 +330,11 @@ impl Model {
         let mut k = std::mem::take(&mut scratch.k);
         let mut xt = std::mem::take(&mut scratch.xt);
         let (c, p, g, f) = (&*core, &*params, &*gust, &*flow);
-        let eval = |t: (f64, Side), x: &[f64], dx: &mut [f64], scratch: &mut Scratch| {
+        let eval = |t: (f64, Side),
+                    x: &[f64],
+                    dx: &mut [f64],
+                    scratch: &mut Scratch,
+                    stall: rhs::StallHint| {
             eval(rhs::RhsArgs {
                 c,
                 p,
@@ -340,6 +344,7 @@ impl Model {
                 x,
                 dx,
                 scratch,
+                stall,
             })
         };
         // In attached flow the stall states (most of the state) usually sit at exact +0 with
@@ -369,18 +374,48 @@ impl Model {
             }
         };
         let [k0, k1, k2, k3] = &mut k;
+        // Each evaluation is told what the ones before it established: the stall states of
+        // its argument are +0 when the stage before skipped them (x at rest, derivative
+        // zero), and its output's stall part holds +0 when the last evaluation into the same
+        // buffer was at rest.
+        let mut kz = scratch.k_stall_zero;
+        let hint = |x_zero: bool, dx_zero: bool| rhs::StallHint { x_zero, dx_zero };
         let rest0 = if scratch.k0_current {
-            scratch.k0_stall_rest
+            kz[0]
         } else {
-            eval((t, Side::Right), x, k0, scratch)
+            eval((t, Side::Right), x, k0, scratch, hint(x_rest, kz[0]))
         };
+        kz[0] = rest0;
         scratch.k0_current = false;
         stage(&mut xt, x, k0, rest0, 0.5 * h);
-        let rest1 = eval((t + 0.5 * h, Side::Right), &xt, k1, scratch);
+        let at_rest = |rest: bool| x_rest && rest;
+        let rest1 = eval(
+            (t + 0.5 * h, Side::Right),
+            &xt,
+            k1,
+            scratch,
+            hint(at_rest(rest0), kz[1]),
+        );
+        kz[1] = rest1;
         stage(&mut xt, x, k1, rest1, 0.5 * h);
-        let rest2 = eval((t + 0.5 * h, Side::Right), &xt, k2, scratch);
+        let rest2 = eval(
+            (t + 0.5 * h, Side::Right),
+            &xt,
+            k2,
+            scratch,
+            hint(at_rest(rest1), kz[2]),
+        );
+        kz[2] = rest2;
         stage(&mut xt, x, k2, rest2, h);
-        let rest3 = eval((t + h, Side::Left), &xt, k3, scratch);
+        let rest3 = eval(
+            (t + h, Side::Left),
+            &xt,
+            k3,
+            scratch,
+            hint(at_rest(rest2), kz[3]),
+        );
+        kz[3] = rest3;
+        scratch.k_stall_zero = kz;
         scratch.xt_stall_zero = xt_zero;
         let w = h / 6.0;
         let len = if x_rest && rest0 && rest1 && rest2 && rest3 {
@@ -508,7 +543,7 @@ impl Model {
     /// evaluation; call it only on output ticks (every 8th step at 256 Hz).
     pub fn outputs(&mut self) -> SensorOutputs {
         let mut k0 = std::mem::take(&mut self.scratch.k[0]);
-        self.scratch.k0_stall_rest = self.derivative_stall_rest(&mut k0);
+        self.scratch.k_stall_zero[0] = self.derivative_stall_rest(&mut k0);
         self.scratch.k[0] = k0;
         // The next step's first stage is this same evaluation, unless the state's time is a
         // sample of a sampled gust with another segment after it (first stages look right).
@@ -571,7 +606,7 @@ impl Model {
     /// current state: the force the root spring must balance in equilibrium.
     pub fn normal_aero_force_n(&mut self) -> f64 {
         let mut k0 = std::mem::take(&mut self.scratch.k[0]);
-        self.derivative(&mut k0);
+        self.scratch.k_stall_zero[0] = self.derivative_stall_rest(&mut k0);
         self.scratch.k[0] = k0;
         // Generalized force of the rigid translation (psi = 1) is L * total normal force.
         let c = &self.core;

@@ -103,8 +103,9 @@ pub(super) struct Scratch {
     pub(super) gust_cache: (f64, Side, f64, f64),
     /// k[0] holds f(t, x) for the current state (set by `outputs`, cleared by any change).
     pub(super) k0_current: bool,
-    /// Whether k[0]'s stall derivatives are the exact zeros of flow at rest (see `rhs`).
-    pub(super) k0_stall_rest: bool,
+    /// Whether k[i]'s stall derivatives are all +0 (the last evaluation into it found the
+    /// stall states at rest, see `rhs`), so that the next one need not write them again.
+    pub(super) k_stall_zero: [bool; 4],
     /// Whether `xt`'s stall states are all +0 (a stage that skips them relies on it).
     pub(super) xt_stall_zero: bool,
 }
@@ -122,7 +123,7 @@ impl Scratch {
             strips: StripWork::new(na),
             gust_cache: (f64::NAN, Side::Right, 0.0, 0.0),
             k0_current: false,
-            k0_stall_rest: false,
+            k_stall_zero: [false; 4],
             xt_stall_zero: false,
         }
     }
@@ -188,6 +189,17 @@ pub(super) struct RhsArgs<'a> {
     pub(super) x: &'a [f64],
     pub(super) dx: &'a mut [f64],
     pub(super) scratch: &'a mut Scratch,
+    /// What the caller knows of the stall states, to skip what would change no bit.
+    pub(super) stall: StallHint,
+}
+
+/// Facts about the stall states the caller (RK4) knows from the evaluations before.
+#[derive(Debug, Clone, Copy, Default)]
+pub(super) struct StallHint {
+    /// x's stall states are all +0: no need to look at them.
+    pub(super) x_zero: bool,
+    /// dx's stall derivatives already hold +0: at rest, no need to write them.
+    pub(super) dx_zero: bool,
 }
 
 /// dx/dt = f(t, x). Fills `scratch.qddot` and `scratch.force` as by-products. Returns
@@ -213,6 +225,7 @@ pub(super) fn rhs(
         x,
         dx,
         scratch,
+        stall: StallHint::default(),
     };
     match c.simd {
         #[cfg(target_arch = "x86_64")]
@@ -266,6 +279,7 @@ fn rhs_sized<
         x,
         dx,
         scratch,
+        stall,
     } = args;
     let n = dim::<N>(c.n);
     let (nv, nw) = (dim::<NV>(c.nv), dim::<NW>(c.nw));
@@ -364,10 +378,16 @@ fn rhs_sized<
     let stall_x = &aero[na..];
     // Integer OR of the bits without the sign: zero exactly when every state is +-0, and,
     // unlike an early-exit search, one vectorised pass.
-    let stall_bits = stall_x.iter().fold(0u64, |acc, g| acc | (g.to_bits() << 1));
+    let stall_bits = if stall.x_zero {
+        0
+    } else {
+        stall_x.iter().fold(0u64, |acc, g| acc | (g.to_bits() << 1))
+    };
     if !aero_active || (!any_stall && stall_bits == 0) {
         // Attached flow with the stall states at rest: their derivatives are exactly zero.
-        stall_dx.iter_mut().for_each(|d| *d = 0.0);
+        if !stall.dx_zero {
+            stall_dx.iter_mut().for_each(|d| *d = 0.0);
+        }
         return true;
     }
     stall_states::<N, NA, NV, NW>(c, p, &scratch.qddot, aero, stall_dx, &mut scratch.strips);
@@ -694,6 +714,7 @@ mod tests {
                         x: &x,
                         dx: $dx,
                         scratch,
+                        stall: StallHint::default(),
                     })
                 };
             }
