@@ -97,6 +97,10 @@ struct Core {
     /// The non-zero structural coupling terms as (lag, flap, torsion coordinate, kappa T_ijk),
     /// so the right-hand side walks a short list instead of the index cube.
     coupling: Vec<(usize, usize, usize, f64)>,
+    /// (lag, torsion) when every coupling term has the same lag and torsion coordinate (one
+    /// of each, as in the paper) and no flap coordinate is either: their sums then run in
+    /// registers, in the terms' order, rather than through memory.
+    coupling_shared: Option<(usize, usize)>,
     /// Extra diagonal modal damping (N s per unit modal velocity), zero unless a caller
     /// (the virtual rig's flutter-onset fault) sets it.
     extra_damping: Vec<f64>,
@@ -722,6 +726,7 @@ fn build_core(p: &ModelParams, s: &Structure, gust: &GustInput) -> Result<Core, 
     } else {
         0.0
     };
+    let coupling = coupling_terms(s);
     Ok(Core {
         n,
         nv: s.n_lag,
@@ -757,7 +762,8 @@ fn build_core(p: &ModelParams, s: &Structure, gust: &GustInput) -> Result<Core, 
         munk_volume_m3,
         extra_damping: vec![0.0; n],
         simd: Simd::detect(),
-        coupling: coupling_terms(s),
+        coupling_shared: shared_coupling(&coupling),
+        coupling,
     })
 }
 
@@ -765,6 +771,14 @@ fn build_core(p: &ModelParams, s: &Structure, gust: &GustInput) -> Result<Core, 
 /// cylinder, so each end of length h counts h/2 of the bar's cross-section.
 pub(crate) fn tip_body_volume_m3(t: &crate::params::TipBodyParams) -> f64 {
     std::f64::consts::PI * t.radius_m.powi(2) * (t.length_m - t.end_length_m)
+}
+
+fn shared_coupling(terms: &[(usize, usize, usize, f64)]) -> Option<(usize, usize)> {
+    let &(a, _, k, _) = terms.first()?;
+    terms
+        .iter()
+        .all(|&(ta, tb, tk, _)| ta == a && tk == k && tb != a && tb != k && a != k)
+        .then_some((a, k))
 }
 
 fn coupling_terms(s: &Structure) -> Vec<(usize, usize, usize, f64)> {
@@ -833,5 +847,40 @@ mod tip_body_tests {
         let mut cyl = t.clone();
         cyl.end_length_m = 0.0;
         assert_eq!(tip_body_volume_m3(&cyl), flat);
+    }
+}
+
+#[cfg(test)]
+mod coupling_tests {
+    use super::shared_coupling;
+    use crate::{Flow, GustInput, GustSignal, Model, ModelParams};
+
+    #[test]
+    fn the_paper_configuration_shares_its_lag_and_torsion_coordinates() {
+        let flow = Flow {
+            airspeed_mps: 18.5,
+            theta0_rad: 0.0,
+        };
+        let m = Model::new(
+            ModelParams::duke_hale(),
+            flow,
+            GustInput::uniform(GustSignal::None),
+        )
+        .expect("paper configuration");
+        assert!(!m.core.coupling.is_empty());
+        assert_eq!(m.core.coupling_shared, Some((0, m.core.n - 1)));
+    }
+
+    #[test]
+    fn terms_that_differ_in_either_shared_coordinate_take_the_general_sums() {
+        assert_eq!(shared_coupling(&[]), None);
+        assert_eq!(
+            shared_coupling(&[(0, 1, 5, 1.0), (0, 2, 5, 2.0)]),
+            Some((0, 5))
+        );
+        assert_eq!(shared_coupling(&[(0, 1, 5, 1.0), (1, 2, 5, 2.0)]), None);
+        assert_eq!(shared_coupling(&[(0, 1, 5, 1.0), (0, 2, 6, 2.0)]), None);
+        // A flap coordinate equal to a shared one would be summed in two places.
+        assert_eq!(shared_coupling(&[(0, 5, 5, 1.0)]), None);
     }
 }

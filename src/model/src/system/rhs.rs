@@ -304,11 +304,24 @@ fn rhs_sized<
     }
     let nl = &mut scratch.nl[..n];
     nl.fill(0.0);
-    for &(a, b, k, t) in &c.coupling {
-        let (v, w, f) = (q[a], q[b], q[k]);
-        nl[a] += t * w * f;
-        nl[b] += t * v * f;
-        nl[k] += t * v * w;
+    if let Some((a, k)) = c.coupling_shared {
+        // The same sums from 0 in the same order, the shared two in registers.
+        let (v, f) = (q[a], q[k]);
+        let (mut sa, mut sk) = (0.0, 0.0);
+        for &(_, b, _, t) in &c.coupling {
+            let w = q[b];
+            sa += t * w * f;
+            nl[b] += t * v * f;
+            sk += t * v * w;
+        }
+        (nl[a], nl[k]) = (sa, sk);
+    } else {
+        for &(a, b, k, t) in &c.coupling {
+            let (v, w, f) = (q[a], q[b], q[k]);
+            nl[a] += t * w * f;
+            nl[b] += t * v * f;
+            nl[k] += t * v * w;
+        }
     }
 
     let force = &mut scratch.force[..n];
