@@ -292,38 +292,6 @@ fn rhs_sized<
     let u = flow.airspeed_mps;
     let aero_active = c.aero_on && u > MIN_AIRSPEED_MPS;
 
-    // What depends on the state alone comes first, so that it runs while the strips' longer
-    // chain does, and only the sums that need the strip loads are left after them: the
-    // restoring force [K C] [q; qd] (rows as lanes, `lane_matrix.rs`: the bits of one dot
-    // product per row) and the structural coupling f_NL(q), the same products in the same
-    // order as `Structure::coupling_force`.
-    let qqd = &x[..2 * n];
-    let kx = &mut scratch.kx[..n];
-    for r0 in (0..n).step_by(L) {
-        c.kc.dot_rows::<L>(n, r0, 2 * n, qqd).store(kx, r0);
-    }
-    let nl = &mut scratch.nl[..n];
-    nl.fill(0.0);
-    if let Some((a, k)) = c.coupling_shared {
-        // The same sums from 0 in the same order, the shared two in registers.
-        let (v, f) = (q[a], q[k]);
-        let (mut sa, mut sk) = (0.0, 0.0);
-        for &(_, b, _, t) in &c.coupling {
-            let w = q[b];
-            sa += t * w * f;
-            nl[b] += t * v * f;
-            sk += t * v * w;
-        }
-        (nl[a], nl[k]) = (sa, sk);
-    } else {
-        for &(a, b, k, t) in &c.coupling {
-            let (v, w, f) = (q[a], q[b], q[k]);
-            nl[a] += t * w * f;
-            nl[b] += t * v * f;
-            nl[k] += t * v * w;
-        }
-    }
-
     let force = &mut scratch.force[..n];
     let mut any_stall = false;
     if aero_active {
@@ -338,6 +306,8 @@ fn rhs_sized<
             scratch.gust_cache = (t, side, a, r);
             (a, r)
         };
+        // The tip body's moment before the strips: with two lanes (the baseline) it measured
+        // faster there, with four the same.
         let munk = (c.munk_volume_m3 > 0.0).then(|| munk_moment::<N, NV, NW>(c, flow, ag0, q, qd));
         any_stall = strip_loads::<N, NA, NV, NW, L, B>(
             c,
@@ -375,7 +345,17 @@ fn rhs_sized<
         force.fill(0.0);
     }
 
-    // Structure: M_tot qdd = Q - [K C] [q; qd] - f_NL(q).
+    // Structure: M_tot qdd = Q - [K C] [q; qd] - f_NL(q). The sums of the state alone come
+    // after the strips in the code, so that the strips' longer chain starts first and these
+    // fill the slots it leaves: the restoring force (rows as lanes, `lane_matrix.rs`: the
+    // bits of one dot product per row) and the coupling.
+    let nl = &mut scratch.nl[..n];
+    coupling_force(c, q, nl);
+    let qqd = &x[..2 * n];
+    let kx = &mut scratch.kx[..n];
+    for r0 in (0..n).step_by(L) {
+        c.kc.dot_rows::<L>(n, r0, 2 * n, qqd).store(kx, r0);
+    }
     let kx = &scratch.kx[..n];
     for r0 in (0..n).step_by(L) {
         (Lanes::<L>::load(force, r0) - Lanes::load(nl, r0) - Lanes::load(kx, r0)).store(nl, r0);
@@ -405,6 +385,32 @@ fn rhs_sized<
     }
     stall_states::<N, NA, NV, NW>(c, p, &scratch.qddot, aero, stall_dx, &mut scratch.strips);
     false
+}
+
+/// The structural coupling f_NL(q) into `nl`: the same products in the same order as
+/// `Structure::coupling_force`.
+#[inline(always)]
+fn coupling_force(c: &Core, q: &[f64], nl: &mut [f64]) {
+    nl.fill(0.0);
+    if let Some((a, k)) = c.coupling_shared {
+        // The same sums from 0 in the same order, the shared two in registers.
+        let (v, f) = (q[a], q[k]);
+        let (mut sa, mut sk) = (0.0, 0.0);
+        for &(_, b, _, t) in &c.coupling {
+            let w = q[b];
+            sa += t * w * f;
+            nl[b] += t * v * f;
+            sk += t * v * w;
+        }
+        (nl[a], nl[k]) = (sa, sk);
+    } else {
+        for &(a, b, k, t) in &c.coupling {
+            let (v, w, f) = (q[a], q[b], q[k]);
+            nl[a] += t * w * f;
+            nl[b] += t * v * f;
+            nl[k] += t * v * w;
+        }
+    }
 }
 
 /// Strip kinematics, ONERA attached-flow loads and the circulation derivative (row 0 of the
