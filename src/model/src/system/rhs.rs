@@ -524,6 +524,69 @@ fn strip_loads<
         let w0 = blk!(|c| ur[c] * (v(theta0) + phi[c] + ag[c]) - wdot[c] - v(0.5 * b) * phidot[c]);
         let phi_in = blk!(|c| v(theta0) + ag[c] - wdot[c] * v(inv_u));
         let w0dot_na = blk!(|c| ur[c] * (phidot[c] + gw[c] * v(ag0_rate)));
+        // The passes run in the order of the longest chain to the forces: the tilt of the
+        // lift and the flap and lag loads first, then the moment, the circulation's rate and
+        // the stall test (used only by a branch after the block), since the block is longer
+        // than the processor's window and a later pass cannot start before it is reached.
+        // Per lane the series or libm exactly as `small_sin_cos` chooses.
+        let tilt = |phi_in: Lanes<L>, lanes: usize| {
+            if phi_in.all_abs_below(SERIES_LIMIT_RAD, lanes) {
+                series_sin_cos(phi_in)
+            } else {
+                let (mut sn, mut cs) = (v(0.0), v(0.0));
+                for k in 0..L {
+                    (sn.0[k], cs.0[k]) = small_sin_cos(phi_in.0[k]);
+                }
+                (sn, cs)
+            }
+        };
+        // With two lanes (five values a block) the tilt made early kept too many values
+        // live for the sixteen registers; it is made where it is used there.
+        let early_tilt = lift_tilt && L >= 4;
+        let zero = [v(0.0); B];
+        let (mut sn, mut cs) = (zero, zero);
+        if early_tilt {
+            for c in 0..B {
+                (sn[c], cs[c]) = tilt(phi_in[c], lanes(c));
+            }
+        }
+        let w1 = blk!(|c| v(b) * phidot[c]);
+        let circ_drive = blk!(|c| v(o.lift_slope_per_rad) * w0[c] + v(o.sigma_l) * w1[c]);
+        let gc = blk!(|c| load!(g_circ, c));
+        let lift = blk!(|c| {
+            let gl1 = gc[c] + v(o.alpha_l) * circ_drive[c];
+            v(half_rho_c) * (ur[c] * (gl1 + load!(g_lift, c)) + v(o.s_l * b) * w0dot_na[c])
+        });
+        let drag = blk!(|c| v(half_rho_c) * (ur[c] * ur[c] * v(cd0) + ur[c] * load!(g_drag, c)));
+        for c in 0..B {
+            let (lift, drag) = (lift[c], drag[c]);
+            let (fw, fv) = if !lift_tilt {
+                (lift, -drag)
+            } else {
+                let (sn, cs) = if early_tilt {
+                    (sn[c], cs[c])
+                } else {
+                    tilt(phi_in[c], lanes(c))
+                };
+                (lift * cs + drag * sn, lift * sn - drag * cs)
+            };
+            fw.store(s.fw, at(c));
+            fv.store(s.fv, at(c));
+        }
+        for c in 0..B {
+            let (ur, w1) = (ur[c], w1[c]);
+            let mc4 = v(half_rho_c * chord)
+                * (ur * ur * v(cm0)
+                    + ur * load!(g_mom, c)
+                    + v(o.sigma_m_prime * b) * w0dot_na[c]
+                    + v(o.sigma_m) * ur * w1);
+            (mc4 + v(0.25 * chord) * lift[c]).store(s.mea, at(c));
+        }
+        for c in 0..B {
+            let dc =
+                v(o.lambda_l) * ur[c] * v(inv_b) * (v(1.0 - o.alpha_l) * circ_drive[c] - gc[c]);
+            dc.store(dcirc, at(c));
+        }
         // Whether a strip is past the stall angle (a NaN strip is not). With four lanes, by
         // the largest |alpha| of the block, one horizontal step per block; with two (SSE2,
         // without a blend for `f64::max`) a test per value measured faster.
@@ -537,52 +600,9 @@ fn strip_loads<
                 any_stall |= alpha.any_abs_above(stall_angle, lanes(c));
             }
             w0dot_na[c].store(s.w0dot_na, at(c));
+            ur[c].store(s.ur, at(c));
         }
         any_stall |= alpha_max.max_lane() > stall_angle;
-        let w1 = blk!(|c| v(b) * phidot[c]);
-        let circ_drive = blk!(|c| v(o.lift_slope_per_rad) * w0[c] + v(o.sigma_l) * w1[c]);
-        let gc = blk!(|c| load!(g_circ, c));
-        for c in 0..B {
-            let dc =
-                v(o.lambda_l) * ur[c] * v(inv_b) * (v(1.0 - o.alpha_l) * circ_drive[c] - gc[c]);
-            dc.store(dcirc, at(c));
-        }
-        let lift = blk!(|c| {
-            let gl1 = gc[c] + v(o.alpha_l) * circ_drive[c];
-            v(half_rho_c) * (ur[c] * (gl1 + load!(g_lift, c)) + v(o.s_l * b) * w0dot_na[c])
-        });
-        for c in 0..B {
-            let (ur, w1) = (ur[c], w1[c]);
-            let mc4 = v(half_rho_c * chord)
-                * (ur * ur * v(cm0)
-                    + ur * load!(g_mom, c)
-                    + v(o.sigma_m_prime * b) * w0dot_na[c]
-                    + v(o.sigma_m) * ur * w1);
-            (mc4 + v(0.25 * chord) * lift[c]).store(s.mea, at(c));
-        }
-        let drag = blk!(|c| v(half_rho_c) * (ur[c] * ur[c] * v(cd0) + ur[c] * load!(g_drag, c)));
-        for c in 0..B {
-            ur[c].store(s.ur, at(c));
-            let (lift, drag) = (lift[c], drag[c]);
-            let (fw, fv) = if !lift_tilt {
-                (lift, -drag)
-            } else {
-                let phi_in = phi_in[c];
-                // Per lane the series or libm exactly as `small_sin_cos` chooses.
-                let (sn, cs) = if phi_in.all_abs_below(SERIES_LIMIT_RAD, lanes(c)) {
-                    series_sin_cos(phi_in)
-                } else {
-                    let (mut sn, mut cs) = (v(0.0), v(0.0));
-                    for k in 0..L {
-                        (sn.0[k], cs.0[k]) = small_sin_cos(phi_in.0[k]);
-                    }
-                    (sn, cs)
-                };
-                (lift * cs + drag * sn, lift * sn - drag * cs)
-            };
-            fw.store(s.fw, at(c));
-            fv.store(s.fv, at(c));
-        }
     }
 
     // The polar is exactly linear below the stall angle, so the deficits are exactly zero
