@@ -64,8 +64,15 @@ fn cases() -> Vec<(&'static str, GustSignal, usize, f64, f64)> {
 
 /// Hash of 8192 steps' tip accelerations (every 8th step, as the predictor reads them) and
 /// the end state, and the number of steps after which the stall states were all exactly +0
-/// (the steps that carry only the states before them).
-fn trajectory_hash(signal: &GustSignal, strips: usize, theta0_deg: f64, u: f64) -> (u64, usize) {
+/// (the steps that carry only the states before them). `baseline` runs the target's baseline
+/// instruction set whatever this CPU has.
+fn trajectory_hash(
+    signal: &GustSignal,
+    strips: usize,
+    theta0_deg: f64,
+    u: f64,
+    baseline: bool,
+) -> (u64, usize) {
     // The bi-beam's second mode: the virtual rig's truth, its own seven-mode sized instance.
     let mut p = if strips > 100 {
         common::with_second_mode()
@@ -78,6 +85,9 @@ fn trajectory_hash(signal: &GustSignal, strips: usize, theta0_deg: f64, u: f64) 
         theta0_rad: theta0_deg.to_radians(),
     };
     let mut m = Model::new(p, flow, GustInput::uniform(signal.clone())).expect("model builds");
+    if baseline {
+        m.use_baseline_instruction_set();
+    }
     let mut values = Vec::new();
     let stall_from = 2 * m.n_modes() + m.n_strips();
     let mut rest_steps = 0;
@@ -115,17 +125,19 @@ fn revision_3_bits_are_unchanged() {
     // was added then, its hash taken from that build).
     let pinned_here = cfg!(all(target_arch = "x86_64", target_os = "linux"));
     for ((name, signal, strips, theta0, u), want) in cases().into_iter().zip(pinned) {
-        let (got, rest_steps) = trajectory_hash(&signal, strips, theta0, u);
+        let (got, rest_steps) = trajectory_hash(&signal, strips, theta0, u, false);
         if name == "stall onset" {
             assert!(
                 (1..8192).contains(&rest_steps),
                 "{rest_steps} of 8192 steps at rest: the case must cross from one path to the other"
             );
         }
+        // The second run in the baseline instruction set: on a CPU with AVX2 the two
+        // instances' whole trajectories (stage skipping included) must agree too.
         assert_eq!(
             (got, rest_steps),
-            trajectory_hash(&signal, strips, theta0, u),
-            "{name}, {strips} strips: two runs differ"
+            trajectory_hash(&signal, strips, theta0, u, true),
+            "{name}, {strips} strips: the run in the baseline instruction set differs"
         );
         if pinned_here {
             assert_eq!(
