@@ -5,6 +5,12 @@
 //! this CPU runs and, where that is not the baseline, in the baseline too (the same bits).
 //! Reported, never asserted (timing here is noisy); `gustrig bench model` measures the same
 //! in the binary.
+//!
+//! The cost depends on where the process's stack happens to start relative to the model's
+//! heap rows (a load and a store 4 kB apart can be taken for one another), which moves with
+//! every process. `-- --processes 32` therefore runs the bench in 32 processes, each with
+//! the stack moved by another 128 bytes (an environment variable of growing length), and
+//! reports the minimum, median and maximum over them: the median is the number to quote.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -49,7 +55,62 @@ fn ns_per_step(theta0_deg: f64, steps: u64, baseline: bool) -> (f64, &'static st
     (1e9 * best / steps as f64, m.instruction_set())
 }
 
+/// Runs this bench in `n` processes, the stack moved 128 bytes further in each, and reports
+/// min / median / max ns per step of every line they print.
+fn over_processes(n: usize) {
+    let Ok(me) = std::env::current_exe() else {
+        panic!("the bench finds its own executable");
+    };
+    let passed: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a != "--processes" && a.parse::<usize>().is_err())
+        .collect();
+    let mut lines: Vec<(String, Vec<f64>)> = Vec::new();
+    for i in 0..n {
+        let out = std::process::Command::new(&me)
+            .args(&passed)
+            .env("GUSTRIG_BENCH_STACK_PAD", "x".repeat(128 * i))
+            .output();
+        let Ok(out) = out else {
+            panic!("the bench runs itself");
+        };
+        for line in String::from_utf8_lossy(&out.stdout).lines() {
+            // "rk4 step, CASE: NNN ns/step (SET)"
+            let Some((head, rest)) = line.split_once(": ") else {
+                continue;
+            };
+            let Some((ns, set)) = rest.split_once(" ns/step ") else {
+                continue;
+            };
+            let Ok(ns) = ns.parse::<f64>() else {
+                continue;
+            };
+            let key = format!("{head} {set}");
+            match lines.iter_mut().find(|(k, _)| *k == key) {
+                Some((_, v)) => v.push(ns),
+                None => lines.push((key, vec![ns])),
+            }
+        }
+    }
+    for (key, mut v) in lines {
+        v.sort_by(f64::total_cmp);
+        println!(
+            "{key}: median {:.0} ns/step over {} processes (min {:.0}, max {:.0})",
+            v[v.len() / 2],
+            v.len(),
+            v[0],
+            v[v.len() - 1]
+        );
+    }
+}
+
 fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(i) = args.iter().position(|a| a == "--processes") {
+        let n = args.get(i + 1).and_then(|s| s.parse().ok()).unwrap_or(32);
+        over_processes(n);
+        return;
+    }
     // `cargo test --benches` runs this once quickly; `cargo bench` passes --bench.
     let steps = if std::env::args().any(|a| a == "--bench") {
         40_960
@@ -59,7 +120,7 @@ fn main() {
     // A case name after the options (`-- attached`) runs that case alone, for a profiler.
     let only: Vec<String> = std::env::args()
         .skip(1)
-        .filter(|a| !a.starts_with("--"))
+        .filter(|a| !a.starts_with("--") && a.parse::<usize>().is_err())
         .collect();
     for (name, theta0_deg) in [("attached, 18.5 m/s", 0.0), ("stalled, 10 deg", 10.0)] {
         if !only.is_empty() && !only.iter().any(|o| name.starts_with(o.as_str())) {

@@ -67,6 +67,14 @@ impl StripWork {
         }
     }
 
+    /// Zero stall deficits (no strip past the stall angle).
+    fn clear_deficits(&mut self, na: usize) {
+        let s = self.rows(na);
+        for v in [s.dcl, s.dcm, s.dcd] {
+            v.fill(0.0);
+        }
+    }
+
     /// The rows, each `row_len(na)` long.
     #[inline(always)]
     fn rows(&mut self, na: usize) -> Rows<'_> {
@@ -237,7 +245,11 @@ pub(super) fn rhs(
 /// The right-hand side in the target's baseline instruction set: two strips per value, five
 /// values a block (the paper's ten strips).
 pub(super) fn rhs_baseline(args: RhsArgs<'_>) -> bool {
-    rhs_width::<2, 5>(args)
+    match shape(args.c) {
+        Shape::Paper => baseline_paper(args),
+        Shape::BiBeam => baseline_bibeam(args),
+        Shape::General => baseline_general(args),
+    }
 }
 
 /// The right-hand side with AVX2 code generation: four strips per value, three values a
@@ -245,19 +257,52 @@ pub(super) fn rhs_baseline(args: RhsArgs<'_>) -> bool {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 pub(super) fn rhs_avx2_body(args: RhsArgs<'_>) -> bool {
-    rhs_width::<4, 3>(args)
-}
-
-/// L strips per value, B values per block.
-#[inline(always)]
-fn rhs_width<const L: usize, const B: usize>(args: RhsArgs<'_>) -> bool {
-    match (args.c.n, args.c.na, args.c.nv, args.c.nw) {
-        (6, 10, 1, 4) => rhs_sized::<6, 10, 1, 4, L, B>(args),
-        // The paper configuration with the bi-beam's second mode (the virtual rig's truth).
-        (7, 10, 1, 5) => rhs_sized::<7, 10, 1, 5, L, B>(args),
-        _ => rhs_sized::<0, 0, 0, 0, L, B>(args),
+    match shape(args.c) {
+        Shape::Paper => avx2_paper(args),
+        Shape::BiBeam => avx2_bibeam(args),
+        Shape::General => avx2_general(args),
     }
 }
+
+/// The configurations with an instance of their own, every loop of known length: the paper's
+/// (6 modes: 1 lag, 4 flap, 1 torsion; 10 strips), the same with the bi-beam's second mode
+/// (the virtual rig's truth), and any other (sizes at run time).
+enum Shape {
+    Paper,
+    BiBeam,
+    General,
+}
+
+#[inline(always)]
+fn shape(c: &Core) -> Shape {
+    match (c.n, c.na, c.nv, c.nw) {
+        (6, 10, 1, 4) => Shape::Paper,
+        (7, 10, 1, 5) => Shape::BiBeam,
+        _ => Shape::General,
+    }
+}
+
+// Each instance is a function of its own, not inlined into one dispatcher: one dispatcher
+// holding all three had a stack frame of 3.7 kB for their spills, and a frame that large
+// meets, at 4 kB distance, the heap rows the same code stores and loads wherever the
+// process's stack happens to start. The processor then takes the unrelated accesses for one
+// another (a load waits for a store it only partly matches), and the step's cost depended on
+// the layout: 560 or 900 ns with the same binary.
+macro_rules! instance {
+    ($name:ident, $($feature:literal)?, $n:literal, $na:literal, $nv:literal, $nw:literal, $l:literal, $b:literal) => {
+        #[inline(never)]
+        $(#[cfg(target_arch = "x86_64")] #[target_feature(enable = $feature)])?
+        fn $name(args: RhsArgs<'_>) -> bool {
+            rhs_sized::<$n, $na, $nv, $nw, $l, $b>(args)
+        }
+    };
+}
+instance!(baseline_paper, , 6, 10, 1, 4, 2, 5);
+instance!(baseline_bibeam, , 7, 10, 1, 5, 2, 5);
+instance!(baseline_general, , 0, 0, 0, 0, 2, 5);
+instance!(avx2_paper, "avx2", 6, 10, 1, 4, 4, 3);
+instance!(avx2_bibeam, "avx2", 7, 10, 1, 5, 4, 3);
+instance!(avx2_general, "avx2", 0, 0, 0, 0, 4, 3);
 
 #[inline(always)]
 fn rhs_sized<
@@ -382,6 +427,9 @@ fn rhs_sized<
             stall_dx.iter_mut().for_each(|d| *d = 0.0);
         }
         return true;
+    }
+    if !any_stall {
+        scratch.strips.clear_deficits(na);
     }
     stall_states::<N, NA, NV, NW>(c, p, &scratch.qddot, aero, stall_dx, &mut scratch.strips);
     false
@@ -606,7 +654,9 @@ fn strip_loads<
     }
 
     // The polar is exactly linear below the stall angle, so the deficits are exactly zero
-    // there; only a strip past it needs the (exp-bearing) stall polar.
+    // there; only a strip past it needs the (exp-bearing) stall polar. Without one the rows
+    // are zeroed only if the stall states are evaluated (`rhs_sized`): in attached flow at
+    // rest nothing reads them.
     if any_stall {
         let polar = Polar {
             p: &p.aero.polar,
@@ -615,10 +665,6 @@ fn strip_loads<
         for l in 0..na {
             let d = polar.deficits(s.alpha[l]);
             (s.dcl[l], s.dcm[l], s.dcd[l]) = (d.lift, d.moment, d.drag);
-        }
-    } else {
-        for v in [&mut *s.dcl, &mut *s.dcm, &mut *s.dcd] {
-            v.fill(0.0);
         }
     }
     any_stall
