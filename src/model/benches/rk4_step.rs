@@ -6,11 +6,12 @@
 //! Reported, never asserted (timing here is noisy); `gustrig bench model` measures the same
 //! in the binary.
 //!
-//! The cost depends on where the process's stack happens to start relative to the model's
-//! heap rows (a load and a store 4 kB apart can be taken for one another), which moves with
-//! every process. `-- --processes 32` therefore runs the bench in 32 processes, each with
-//! the stack moved by another 128 bytes (an environment variable of growing length), and
-//! reports the minimum, median and maximum over them: the median is the number to quote.
+//! The cost varies from process to process (where the stack and the heap rows happen to
+//! land relative to each other, and the shared machine's slow phases), so `-- --processes 32`
+//! runs the bench in 32 processes, each with the stack moved by another 128 bytes (an
+//! environment variable of growing length), and reports the minimum, median and maximum over
+//! them: the median is the number to quote, measured alternately with the build it is
+//! compared with.
 
 use std::hint::black_box;
 use std::time::Instant;

@@ -283,11 +283,10 @@ fn shape(c: &Core) -> Shape {
 }
 
 // Each instance is a function of its own, not inlined into one dispatcher: one dispatcher
-// holding all three had a stack frame of 3.7 kB for their spills, and a frame that large
-// meets, at 4 kB distance, the heap rows the same code stores and loads wherever the
-// process's stack happens to start. The processor then takes the unrelated accesses for one
-// another (a load waits for a store it only partly matches), and the step's cost depended on
-// the layout: 560 or 900 ns with the same binary.
+// holding all three had a 3.7 kB stack frame for their spills (the paper's instance alone
+// needs 1.3 kB). A frame that large spans nearly every 4 kB offset, so some spill slot sits
+// 4 kB from a heap row the same code stores and loads, which the processor may take for
+// one another; the split measured 5-10 % faster in the binary, run alternately.
 macro_rules! instance {
     ($name:ident, $($feature:literal)?, $n:literal, $na:literal, $nv:literal, $nw:literal, $l:literal, $b:literal) => {
         #[inline(never)]
