@@ -33,14 +33,15 @@ for line in sys.stdin:
         continue
     g = re.match(r"(\w+) rk4 step, ([^:]+): (\d+) ns/step ?(.*)", line)
     if g and rounds:
-        # The build before may not name its instruction set; it ran one.
-        rounds[-1][(g[1], g[2], g[4] if g[1] == "this" else "")] = int(g[3])
+        rounds[-1][(g[1], g[2], g[4])] = int(g[3])
 keys = sorted({(c, s) for r in rounds for (who, c, s) in r if who == "this"})
 for case, iset in keys:
     ratios, ns = [], []
     for r in rounds:
+        # A build before the instruction sets were named ran one, and says none.
+        same = iset if ("before", case, iset) in r else ""
         try:
-            b = 0.5 * (r[("before", case, "")] + r[("before2", case, "")])
+            b = 0.5 * (r[("before", case, same)] + r[("before2", case, same)])
             t = r[("this", case, iset)]
         except KeyError:
             continue

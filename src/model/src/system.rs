@@ -377,56 +377,43 @@ impl Model {
                 xt[i] = x[i] + a * k[i];
             }
         };
-        let [k0, k1, k2, k3] = &mut k;
         // Each evaluation is told what the ones before it established: the stall states of
         // its argument are +0 when the stage before skipped them (x at rest, derivative
         // zero), and its output's stall part holds +0 when the last evaluation into the same
         // buffer was at rest.
         let mut kz = scratch.k_stall_zero;
         let hint = |x_zero: bool, dx_zero: bool| rhs::StallHint { x_zero, dx_zero };
-        let rest0 = if scratch.k0_current {
-            kz[0]
-        } else {
-            eval((t, Side::Right), x, k0, scratch, hint(x_rest, kz[0]))
-        };
-        kz[0] = rest0;
+        if !scratch.k0_current {
+            kz[0] = eval((t, Side::Right), x, &mut k[0], scratch, hint(x_rest, kz[0]));
+        }
         scratch.k0_current = false;
-        stage(&mut xt, x, k0, rest0, 0.5 * h);
-        let at_rest = |rest: bool| x_rest && rest;
-        let rest1 = eval(
-            (t + 0.5 * h, Side::Right),
-            &xt,
-            k1,
-            scratch,
-            hint(at_rest(rest0), kz[1]),
-        );
-        kz[1] = rest1;
-        stage(&mut xt, x, k1, rest1, 0.5 * h);
-        let rest2 = eval(
-            (t + 0.5 * h, Side::Right),
-            &xt,
-            k2,
-            scratch,
-            hint(at_rest(rest1), kz[2]),
-        );
-        kz[2] = rest2;
-        stage(&mut xt, x, k2, rest2, h);
-        let rest3 = eval(
-            (t + h, Side::Left),
-            &xt,
-            k3,
-            scratch,
-            hint(at_rest(rest2), kz[3]),
-        );
-        kz[3] = rest3;
+        // Classic RK4: stage i's argument is x + a_i k[i - 1], at time t + a_i.
+        let stages = [
+            (0.5 * h, Side::Right),
+            (0.5 * h, Side::Right),
+            (h, Side::Left),
+        ];
+        for (i, (a, side)) in (1..4).zip(stages) {
+            let (done, next) = k.split_at_mut(i);
+            stage(&mut xt, x, &done[i - 1], kz[i - 1], a);
+            let at_rest = x_rest && kz[i - 1];
+            kz[i] = eval(
+                (t + a, side),
+                &xt,
+                &mut next[0],
+                scratch,
+                hint(at_rest, kz[i]),
+            );
+        }
         scratch.k_stall_zero = kz;
         scratch.xt_stall_zero = xt_zero;
         let w = h / 6.0;
-        let len = if x_rest && rest0 && rest1 && rest2 && rest3 {
+        let len = if x_rest && kz.iter().all(|&r| r) {
             live
         } else {
             nx
         };
+        let [k0, k1, k2, k3] = &k;
         let (a, b, c, d) = (&k0[..len], &k1[..len], &k2[..len], &k3[..len]);
         let xs = &mut x[..len];
         // The new state and the bounds check's fast path in one pass: AND-reductions of
