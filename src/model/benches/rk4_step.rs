@@ -6,8 +6,9 @@
 //! Reported, never asserted (timing here is noisy); `gustrig bench model` measures the same
 //! in the binary.
 //!
-//! The cost varies from process to process (where the stack and the heap rows happen to
-//! land relative to each other, and the shared machine's slow phases), so `-- --processes 32`
+//! The cost varies from process to process (the shared machine's slow phases, and perhaps
+//! where the stack and the heap rows happen to land, which was not shown apart from the
+//! phases), so `-- --processes 32`
 //! runs the bench in 32 processes, each with the stack moved by another 128 bytes (an
 //! environment variable of growing length), and reports the minimum, median and maximum over
 //! them: the median is the number to quote, measured alternately with the build it is
